@@ -1,0 +1,2 @@
+//! Geometric primitives and queries: tets, point location, distances.
+pub mod tet;
