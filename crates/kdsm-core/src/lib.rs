@@ -6,3 +6,7 @@
 //! Units are SI (metres, seconds) throughout.
 
 pub mod geometry;
+pub mod hair;
+pub mod mesh;
+pub mod render;
+pub mod skin;

@@ -1,8 +1,18 @@
 //! Python bindings of kdsm-core: numpy arrays in and out, errors as Python exceptions.
+//! Conversions only; every algorithm lives in kdsm-core.
 use pyo3::prelude::*;
+
+mod core;
+mod geometry;
+mod render;
+mod scene_build;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    core::register(m)?;
+    geometry::register(m)?;
+    scene_build::register(m)?;
+    render::register(m)?;
     Ok(())
 }

@@ -1,0 +1,4 @@
+//! Hair: fur generation, embedding, reconstruction, length preservation and pushout.
+pub mod embedding;
+pub mod fur;
+pub mod kinematic;

@@ -1,0 +1,3 @@
+//! KDSM construction and tet-mesh quality.
+pub mod bcc;
+pub mod quality;

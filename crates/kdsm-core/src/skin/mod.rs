@@ -1,0 +1,4 @@
+//! Skinning of the KDSM vertices and inversion repair.
+pub mod lbs;
+pub mod repair;
+pub mod weights;
