@@ -1,0 +1,47 @@
+//! The signed-distance interface that pushout and KDSM construction query.
+//!
+//! Implemented by the body mesh distance (`body_distance::BodyDistance`) and, in tests, by
+//! analytic shapes, so the hair stages never depend on how the distance is computed.
+
+/// A surface sample near a query point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceSample {
+    /// Signed distance of the query point, m (negative inside the body).
+    pub signed_distance: f32,
+    /// Unit outward direction in which the signed distance increases at the query point.
+    pub normal: [f32; 3],
+}
+
+/// A signed distance field of a closed body.
+pub trait SignedDistance: Sync {
+    /// Signed distance of `p`, m (negative inside).
+    fn signed_distance(&self, p: [f32; 3]) -> f32;
+    /// The sample at `p` when `|signed distance| <= max_distance`, None otherwise.
+    fn sample(&self, p: [f32; 3], max_distance: f32) -> Option<SurfaceSample>;
+}
+
+/// A sphere of `radius` m around `center`: the analytic field used by tests.
+#[derive(Clone, Copy, Debug)]
+pub struct Sphere {
+    /// Centre, m.
+    pub center: [f32; 3],
+    /// Radius, m.
+    pub radius: f32,
+}
+
+impl SignedDistance for Sphere {
+    fn signed_distance(&self, p: [f32; 3]) -> f32 {
+        let d = [p[0] - self.center[0], p[1] - self.center[1], p[2] - self.center[2]];
+        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt() - self.radius
+    }
+    fn sample(&self, p: [f32; 3], max_distance: f32) -> Option<SurfaceSample> {
+        let d = [p[0] - self.center[0], p[1] - self.center[1], p[2] - self.center[2]];
+        let r = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let sd = r - self.radius;
+        if sd.abs() > max_distance {
+            return None;
+        }
+        let n = if r > 0.0 { [d[0] / r, d[1] / r, d[2] / r] } else { [0.0, 1.0, 0.0] };
+        Some(SurfaceSample { signed_distance: sd, normal: n })
+    }
+}
