@@ -1,1 +1,291 @@
-//! (placeholder)
+//! The kinematic hair step: reconstruction, length preservation and pushout, per strand.
+//!
+//! Each strand is swept root to tip. A particle is first reconstructed from its embedding
+//! in the deformed KDSM, then put back at its rest distance from the previous (already
+//! final) particle, `y_i = y_{i−1} + l_i · (x_i − y_{i−1}) / |x_i − y_{i−1}|`, then, if it is
+//! closer than the hair thickness to the body (or inside), pushed out along the body's
+//! distance gradient and projected back onto the sphere of radius `l_i` around `y_{i−1}`.
+//! Because the sphere projection comes last, every segment keeps its rest length exactly,
+//! and because the previous particle is already outside, the pushed particle can always
+//! reach the outside on that sphere where the surface allows it.
+use rayon::prelude::*;
+
+use super::embedding::reconstruct_one;
+use crate::geometry::sdf::SignedDistance;
+use crate::geometry::sdf_grid::DistanceBounds;
+
+/// Options of the kinematic step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KinematicParams {
+    /// Distance to keep between hair particles and the body surface, m.
+    pub thickness: f32,
+    /// Pushout iterations per particle (each a push plus a sphere projection).
+    pub pushout_iterations: usize,
+}
+
+impl Default for KinematicParams {
+    fn default() -> Self {
+        KinematicParams { thickness: 1e-3, pushout_iterations: 8 }
+    }
+}
+
+/// The static data of embedded strands.
+#[derive(Clone, Copy, Debug)]
+pub struct EmbeddedStrands<'a> {
+    /// CSR offsets, #S + 1; strand s is particles `offsets[s]..offsets[s+1]`, root first.
+    pub strand_offsets: &'a [u32],
+    /// Rest length of the segment ending at each particle, m, #P (ignored at roots).
+    pub rest_lengths: &'a [f32],
+    /// Embedding tet of each particle, #P.
+    pub tet: &'a [u32],
+    /// Embedding weights of each particle, #P by 3.
+    pub bary: &'a [[f32; 3]],
+}
+
+/// The body a frame's hair is pushed out of.
+#[derive(Clone, Copy)]
+pub struct PushoutBody<'a> {
+    /// Signed distance of the deformed body.
+    pub distance: &'a dyn SignedDistance,
+    /// Conservative bounds of that distance, to skip particles far from the body.
+    pub bounds: &'a DistanceBounds,
+}
+
+/// What the step measured.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct KinematicReport {
+    /// Largest |segment length − rest length| / rest length over the output.
+    pub max_length_error: f64,
+    /// Deepest particle below the body surface after the step, m (0 when none is inside).
+    pub max_penetration: f64,
+    /// Particles moved by pushout.
+    pub pushed: usize,
+}
+
+/// Strands per parallel work item.
+const STRANDS_PER_BLOCK: usize = 256;
+
+/// Runs the kinematic step for every strand: `kdsm_vertices` #V by 3 (the deformed KDSM),
+/// `tets` #T by 4, `roots` #S by 3 (each strand's root on the deformed body, m), `body` the
+/// pushout body (None: no pushout). Writes `out` (#P by 3, m).
+pub fn kinematic_step(
+    kdsm_vertices: &[[f32; 3]],
+    tets: &[[u32; 4]],
+    strands: &EmbeddedStrands,
+    roots: &[[f32; 3]],
+    body: Option<PushoutBody>,
+    params: &KinematicParams,
+    out: &mut [[f32; 3]],
+) -> KinematicReport {
+    let offsets = strands.strand_offsets;
+    let strand_count = offsets.len().saturating_sub(1);
+    assert_eq!(roots.len(), strand_count, "one root per strand");
+    assert_eq!(out.len(), *offsets.last().unwrap_or(&0) as usize, "one output per particle");
+    // Split the output into disjoint blocks of whole strands so blocks run in parallel.
+    let mut blocks: Vec<(usize, &mut [[f32; 3]])> = Vec::with_capacity(strand_count / STRANDS_PER_BLOCK + 1);
+    let mut rest = out;
+    let mut s0 = 0;
+    while s0 < strand_count {
+        let s1 = (s0 + STRANDS_PER_BLOCK).min(strand_count);
+        let len = (offsets[s1] - offsets[s0]) as usize;
+        let (head, tail) = rest.split_at_mut(len);
+        blocks.push((s0, head));
+        rest = tail;
+        s0 = s1;
+    }
+    blocks
+        .into_par_iter()
+        .map(|(s0, block)| {
+            let s1 = (s0 + STRANDS_PER_BLOCK).min(strand_count);
+            let base = offsets[s0] as usize;
+            let mut report = KinematicReport::default();
+            for s in s0..s1 {
+                let (a, b) = (offsets[s] as usize, offsets[s + 1] as usize);
+                sweep_strand(kdsm_vertices, tets, strands, roots[s], a, b, &mut block[a - base..b - base], body, params, &mut report);
+            }
+            report
+        })
+        .reduce(KinematicReport::default, |x, y| KinematicReport {
+            max_length_error: x.max_length_error.max(y.max_length_error),
+            max_penetration: x.max_penetration.max(y.max_penetration),
+            pushed: x.pushed + y.pushed,
+        })
+}
+
+#[inline]
+fn sub(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
+fn norm(a: [f32; 3]) -> f32 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// `prev + l · dir/|dir|`; keeps `fallback`'s direction when `dir` is zero.
+#[inline]
+fn on_sphere(prev: [f32; 3], dir: [f32; 3], l: f32, fallback: [f32; 3]) -> [f32; 3] {
+    let n = norm(dir);
+    let (d, n) = if n > 1e-30 { (dir, n) } else { (fallback, norm(fallback).max(1e-30)) };
+    let k = l / n;
+    [prev[0] + k * d[0], prev[1] + k * d[1], prev[2] + k * d[2]]
+}
+
+/// The point of the sphere of radius `l` around `prev` nearest to `y` on the plane through
+/// `y + push·n` normal to `n` (the body's offset surface, locally flat); the top of the
+/// sphere along `n` when the plane is out of reach.
+#[inline]
+fn onto_offset_plane(prev: [f32; 3], l: f32, y: [f32; 3], n: [f32; 3], push: f32) -> [f32; 3] {
+    let dot = |a: [f32; 3], b: [f32; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let t = sub(y, prev);
+    let h = dot(t, n) + push; // height of the plane above `prev` along n
+    if h >= l {
+        return [prev[0] + l * n[0], prev[1] + l * n[1], prev[2] + l * n[2]];
+    }
+    let tn = dot(t, n);
+    let mut tan = [t[0] - tn * n[0], t[1] - tn * n[1], t[2] - tn * n[2]];
+    if norm(tan) < 1e-12 * l.max(1e-30) {
+        // Straight along the normal: any tangent will do; pick one deterministically.
+        let a = if n[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        let an = dot(a, n);
+        tan = [a[0] - an * n[0], a[1] - an * n[1], a[2] - an * n[2]];
+    }
+    let r = ((l * l - h * h).max(0.0)).sqrt() / norm(tan);
+    let p = [prev[0] + h * n[0] + r * tan[0], prev[1] + h * n[1] + r * tan[1], prev[2] + h * n[2] + r * tan[2]];
+    // Exact length in f32 regardless of the rounding above.
+    on_sphere(prev, sub(p, prev), l, n)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn sweep_strand(
+    verts: &[[f32; 3]],
+    tets: &[[u32; 4]],
+    strands: &EmbeddedStrands,
+    root: [f32; 3],
+    a: usize,
+    b: usize,
+    out: &mut [[f32; 3]],
+    body: Option<PushoutBody>,
+    params: &KinematicParams,
+    report: &mut KinematicReport,
+) {
+    if a == b {
+        return;
+    }
+    out[0] = root;
+    let mut last_dir = [0.0f32, 1.0, 0.0];
+    for i in a + 1..b {
+        let k = i - a;
+        let prev = out[k - 1];
+        let l = strands.rest_lengths[i];
+        let x = reconstruct_one(verts, tets[strands.tet[i] as usize], strands.bary[i]);
+        let mut y = on_sphere(prev, sub(x, prev), l, last_dir);
+        if let Some(body) = body {
+            let mut moved = false;
+            for _ in 0..params.pushout_iterations {
+                let (lo, hi) = body.bounds.bounds(y);
+                if lo >= params.thickness {
+                    break;
+                }
+                let reach = lo.abs().max(hi.abs()) + params.thickness;
+                let Some(s) = body.distance.sample(y, reach) else { break };
+                if s.signed_distance >= params.thickness * 0.999 {
+                    break;
+                }
+                y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
+                moved = true;
+            }
+            if moved {
+                report.pushed += 1;
+            }
+            let (lo, hi) = body.bounds.bounds(y);
+            if lo < 0.0 {
+                if let Some(s) = body.distance.sample(y, lo.abs().max(hi.abs())) {
+                    report.max_penetration = report.max_penetration.max(-(s.signed_distance as f64));
+                }
+            }
+        }
+        let d = sub(y, prev);
+        if l > 0.0 {
+            let len = ((d[0] as f64).powi(2) + (d[1] as f64).powi(2) + (d[2] as f64).powi(2)).sqrt();
+            report.max_length_error = report.max_length_error.max((len - l as f64).abs() / l as f64);
+            last_dir = d;
+        }
+        out[k] = y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::sdf::Sphere;
+    use crate::hair::embedding::embed;
+
+    /// A box of 5 tets around [-2, 2]³.
+    fn big_box() -> (Vec<[f32; 3]>, Vec<[u32; 4]>) {
+        let v = (0..8).map(|i| [4.0 * (i & 1) as f32 - 2.0, 4.0 * ((i >> 1) & 1) as f32 - 2.0, 4.0 * ((i >> 2) & 1) as f32 - 2.0]).collect();
+        (v, vec![[0, 1, 2, 4], [1, 3, 2, 7], [1, 4, 5, 7], [2, 7, 6, 4], [1, 2, 4, 7]])
+    }
+
+    fn strands_through_sphere() -> (Vec<[f32; 3]>, Vec<u32>) {
+        // Strands rooted on a unit sphere, pointing through it (the worst case for pushout).
+        let mut pts = Vec::new();
+        let mut off = vec![0u32];
+        for s in 0..40 {
+            let th = 0.3 + 2.5 * (s as f32 / 40.0);
+            let ph = s as f32 * 2.4;
+            let n = [th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()];
+            for i in 0..10 {
+                let r = 1.0 - 0.08 * i as f32; // inward
+                pts.push([n[0] * r + 0.02 * i as f32, n[1] * r, n[2] * r]);
+            }
+            off.push(pts.len() as u32);
+        }
+        (pts, off)
+    }
+
+    #[test]
+    fn lengths_hold_and_nothing_is_left_inside() {
+        let (v, t) = big_box();
+        let (pts, off) = strands_through_sphere();
+        let e = embed(&v, &t, &pts);
+        let mut rest = vec![0f32; pts.len()];
+        for s in 0..off.len() - 1 {
+            for i in off[s] as usize + 1..off[s + 1] as usize {
+                rest[i] = norm(sub(pts[i], pts[i - 1]));
+            }
+        }
+        let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
+        let sphere = Sphere { center: [0.0; 3], radius: 1.0 };
+        let bounds = DistanceBounds::new(&sphere, [-1.0; 3], [1.0; 3], 0.1, 0.05);
+        let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
+        let mut out = vec![[0.0; 3]; pts.len()];
+        let params = KinematicParams { thickness: 0.01, pushout_iterations: 8 };
+        let r = kinematic_step(&v, &t, &strands, &roots, Some(PushoutBody { distance: &sphere, bounds: &bounds }), &params, &mut out);
+        assert!(r.max_length_error < 1e-5, "{r:?}");
+        assert!(r.pushed > 0);
+        for (i, p) in out.iter().enumerate() {
+            if off.contains(&(i as u32)) {
+                continue;
+            }
+            assert!(sphere.signed_distance(*p) > 0.0099 * 0.99, "particle {i} at {}", sphere.signed_distance(*p));
+        }
+        assert!(r.max_penetration < 1e-6);
+    }
+
+    #[test]
+    fn without_body_a_rest_pose_returns_the_input() {
+        let (v, t) = big_box();
+        let (pts, off) = strands_through_sphere();
+        let e = embed(&v, &t, &pts);
+        let rest: Vec<f32> = (0..pts.len()).map(|i| if i == 0 { 0.0 } else { norm(sub(pts[i], pts[i - 1])) }).collect();
+        let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
+        let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
+        let mut out = vec![[0.0; 3]; pts.len()];
+        let r = kinematic_step(&v, &t, &strands, &roots, None, &KinematicParams::default(), &mut out);
+        for (a, b) in out.iter().zip(&pts) {
+            assert!(norm(sub(*a, *b)) < 1e-5);
+        }
+        assert!(r.max_length_error < 1e-5);
+    }
+}
