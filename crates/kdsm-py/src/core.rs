@@ -1,7 +1,205 @@
-//! Bindings: core.
+//! Bindings of the KDSM pipeline stages: lattice, build, embedding, skinning, kinematic step.
+use kdsm_core::hair::embedding;
+use kdsm_core::mesh::bcc::{build_kdsm, BccLattice, BuildError, KdsmRegion};
+use kdsm_core::skin::{lbs, weights};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{check_indices, flat, rows, to_numpy_rows};
+
+/// bcc_lattice(lo, hi, cell, pad) -> (origin (3,), dims (3,), vertices (V,3) f32):
+/// the BCC lattice covering the box lo..hi (m) with cubes of `cell` m, `pad` extra cubes per side.
+#[pyfunction]
+fn bcc_lattice<'py>(py: Python<'py>, lo: [f32; 3], hi: [f32; 3], cell: f32, pad: usize) -> PyResult<Bound<'py, PyAny>> {
+    if !(cell > 0.0) || !cell.is_finite() {
+        return Err(PyValueError::new_err(format!("cell: expected a positive size in metres, got {cell}")));
+    }
+    let l = BccLattice::covering(lo, hi, cell, pad);
+    if l.vertex_count() > 50_000_000 {
+        return Err(PyValueError::new_err(format!(
+            "cell: {cell} m makes a lattice of {:?} cubes; use a larger cell size", l.dims)));
+    }
+    let v = py.detach(|| l.vertices());
+    Ok((l.origin, l.dims, to_numpy_rows(py, v)?).into_pyobject(py)?.into_any())
+}
+
+/// build_kdsm(origin, cell, dims, lattice_phi (V,), particles (P,3) f32, band_inside, band_outside)
+/// -> dict(vertices, tets, phi, particle_tet, particle_bary): keeps the lattice tets in the
+/// body shell and every tet holding a particle, compacted.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn build_kdsm_from_lattice<'py>(
+    py: Python<'py>,
+    origin: [f32; 3],
+    cell: f32,
+    dims: [usize; 3],
+    lattice_phi: PyReadonlyArray1<'py, f32>,
+    particles: PyReadonlyArray2<'py, f32>,
+    band_inside: f32,
+    band_outside: f32,
+) -> PyResult<Bound<'py, PyDict>> {
+    let lattice = BccLattice { origin, cell, dims };
+    let phi = flat(&lattice_phi, "lattice_phi", Some(lattice.vertex_count()))?;
+    let pts = rows::<f32, 3>(&particles, "particles", "float32")?;
+    let built = py
+        .detach(|| build_kdsm(&lattice, phi, pts, KdsmRegion { band_inside, band_outside }))
+        .map_err(|e| match e {
+            BuildError::ParticleOutsideLattice { particle } => {
+                PyValueError::new_err(format!("particles: particle {particle} lies outside the KDSM lattice box"))
+            }
+            BuildError::Empty => PyValueError::new_err("the KDSM region is empty: no tet overlaps the body or the hair"),
+        })?;
+    let d = PyDict::new(py);
+    d.set_item("vertices", to_numpy_rows(py, built.mesh.vertices)?)?;
+    d.set_item("tets", to_numpy_rows(py, built.mesh.tets)?)?;
+    d.set_item("phi", PyArray1::from_vec(py, built.phi))?;
+    d.set_item("particle_tet", PyArray1::from_vec(py, built.particle_tet))?;
+    d.set_item("particle_bary", to_numpy_rows(py, built.particle_bary)?)?;
+    Ok(d)
+}
+
+/// embed(vertices (V,3) f32, tets (T,4) u32, points (P,3) f32) -> (tet (P,) u32, bary (P,3) f32, outside int)
+#[pyfunction]
+fn embed<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'py, f32>,
+    tets: PyReadonlyArray2<'py, u32>,
+    points: PyReadonlyArray2<'py, f32>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let v = rows::<f32, 3>(&vertices, "vertices", "float32")?;
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    let p = rows::<f32, 3>(&points, "points", "float32")?;
+    check_indices(t, v.len(), "tets")?;
+    if t.is_empty() {
+        return Err(PyValueError::new_err("tets: the KDSM has no tets"));
+    }
+    let e = py.detach(|| embedding::embed(v, t, p));
+    Ok((PyArray1::from_vec(py, e.tet), to_numpy_rows(py, e.bary)?, e.outside).into_pyobject(py)?.into_any())
+}
+
+/// reconstruct(vertices (V,3) f32, tets (T,4) u32, tet (P,) u32, bary (P,3) f32) -> (P,3) f32
+#[pyfunction]
+fn reconstruct<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'py, f32>,
+    tets: PyReadonlyArray2<'py, u32>,
+    tet: PyReadonlyArray1<'py, u32>,
+    bary: PyReadonlyArray2<'py, f32>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
+    let v = rows::<f32, 3>(&vertices, "vertices", "float32")?;
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    let b = rows::<f32, 3>(&bary, "bary", "float32")?;
+    let e = flat(&tet, "tet", Some(b.len()))?;
+    check_indices(t, v.len(), "tets")?;
+    if let Some(bad) = e.iter().find(|&&x| x as usize >= t.len()) {
+        return Err(PyValueError::new_err(format!("tet: index {bad} past the {} tets", t.len())));
+    }
+    let mut out = vec![[0f32; 3]; b.len()];
+    py.detach(|| embedding::reconstruct(v, t, e, b, &mut out));
+    to_numpy_rows(py, out)
+}
+
+/// skin_points(rest (V,3) f32, weights (V,J) f32, matrices (J,4,4) f64) -> (V,3) f32, linear blend skinning.
+#[pyfunction]
+fn skin_points<'py>(
+    py: Python<'py>,
+    rest: PyReadonlyArray2<'py, f32>,
+    weights: PyReadonlyArray2<'py, f32>,
+    matrices: PyReadonlyArray3<'py, f64>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
+    let r = rows::<f32, 3>(&rest, "rest", "float32")?;
+    let ms = matrices.shape();
+    if ms[1] != 4 || ms[2] != 4 {
+        return Err(PyValueError::new_err(format!("matrices: expected a (J,4,4) float64 array, got shape {ms:?}")));
+    }
+    let ws = weights.shape();
+    if ws[0] != r.len() || ws[1] != ms[0] {
+        return Err(PyValueError::new_err(format!(
+            "weights: expected shape ({}, {}) (one row per point, one column per joint), got {ws:?}", r.len(), ms[0])));
+    }
+    let w = weights.as_slice().map_err(|_| PyValueError::new_err("weights: expected a C-contiguous array"))?;
+    let m = matrices.as_slice().map_err(|_| PyValueError::new_err("matrices: expected a C-contiguous array"))?;
+    // SAFETY: (J,4,4) contiguous f64 is J consecutive [f64; 16].
+    let m: &[lbs::SkinMatrix] = unsafe { std::slice::from_raw_parts(m.as_ptr() as *const lbs::SkinMatrix, ms[0]) };
+    let mut out = vec![[0f32; 3]; r.len()];
+    py.detach(|| lbs::skin_points(r, w, m, &mut out));
+    to_numpy_rows(py, out)
+}
+
+/// transfer_weights(body_weights (N,J) f32, triangles (M,3) u32, closest_triangle (V,) u32,
+/// closest_bary (V,3) f32) -> (V,J) f32
+#[pyfunction]
+fn transfer_weights<'py>(
+    py: Python<'py>,
+    body_weights: PyReadonlyArray2<'py, f32>,
+    triangles: PyReadonlyArray2<'py, u32>,
+    closest_triangle: PyReadonlyArray1<'py, u32>,
+    closest_bary: PyReadonlyArray2<'py, f32>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
+    let shape = body_weights.shape();
+    let (n, j) = (shape[0], shape[1]);
+    let bw = body_weights.as_slice().map_err(|_| PyValueError::new_err("body_weights: expected a C-contiguous array"))?;
+    let tris = rows::<u32, 3>(&triangles, "triangles", "uint32")?;
+    check_indices(tris, n, "triangles")?;
+    let cb = rows::<f32, 3>(&closest_bary, "closest_bary", "float32")?;
+    let ct = flat(&closest_triangle, "closest_triangle", Some(cb.len()))?;
+    if let Some(bad) = ct.iter().find(|&&x| x as usize >= tris.len()) {
+        return Err(PyValueError::new_err(format!("closest_triangle: index {bad} past the {} triangles", tris.len())));
+    }
+    let out = py.detach(|| weights::transfer_weights(bw, j, tris, ct, cb));
+    PyArray1::from_vec(py, out).reshape([cb.len(), j])
+}
+
+/// smooth_weights(weights (V,J) f32, tets (T,4) u32, iterations, alpha) -> (V,J) f32
+#[pyfunction]
+fn smooth_weights<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray2<'py, f32>,
+    tets: PyReadonlyArray2<'py, u32>,
+    iterations: usize,
+    alpha: f32,
+) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
+    let shape = weights.shape();
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    check_indices(t, shape[0], "tets")?;
+    let mut w = weights.as_slice().map_err(|_| PyValueError::new_err("weights: expected a C-contiguous array"))?.to_vec();
+    py.detach(|| weights::smooth_weights(&mut w, shape[1], t, iterations, alpha));
+    PyArray1::from_vec(py, w).reshape([shape[0], shape[1]])
+}
+
+/// root_positions(vertices (N,3) f32, triangles (M,3) u32, root_triangle (S,) u32, root_bary (S,3) f32) -> (S,3) f32
+#[pyfunction]
+fn root_positions<'py>(
+    py: Python<'py>,
+    vertices: PyReadonlyArray2<'py, f32>,
+    triangles: PyReadonlyArray2<'py, u32>,
+    root_triangle: PyReadonlyArray1<'py, u32>,
+    root_bary: PyReadonlyArray2<'py, f32>,
+) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
+    let v = rows::<f32, 3>(&vertices, "vertices", "float32")?;
+    let tris = rows::<u32, 3>(&triangles, "triangles", "uint32")?;
+    check_indices(tris, v.len(), "triangles")?;
+    let b = rows::<f32, 3>(&root_bary, "root_bary", "float32")?;
+    let t = flat(&root_triangle, "root_triangle", Some(b.len()))?;
+    if let Some(bad) = t.iter().find(|&&x| x as usize >= tris.len()) {
+        return Err(PyValueError::new_err(format!("root_triangle: index {bad} past the {} triangles", tris.len())));
+    }
+    let mut out = vec![[0f32; 3]; b.len()];
+    py.detach(|| kdsm_core::hair::roots::root_positions(v, tris, t, b, &mut out));
+    to_numpy_rows(py, out)
+}
 
 /// Adds this file's functions to the module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(bcc_lattice, m)?)?;
+    m.add_function(wrap_pyfunction!(build_kdsm_from_lattice, m)?)?;
+    m.add_function(wrap_pyfunction!(embed, m)?)?;
+    m.add_function(wrap_pyfunction!(reconstruct, m)?)?;
+    m.add_function(wrap_pyfunction!(skin_points, m)?)?;
+    m.add_function(wrap_pyfunction!(transfer_weights, m)?)?;
+    m.add_function(wrap_pyfunction!(smooth_weights, m)?)?;
+    m.add_function(wrap_pyfunction!(root_positions, m)?)?;
     Ok(())
 }

@@ -2,6 +2,7 @@
 //! Conversions only; every algorithm lives in kdsm-core.
 use pyo3::prelude::*;
 
+mod convert;
 mod core;
 mod geometry;
 mod render;

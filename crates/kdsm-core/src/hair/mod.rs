@@ -2,3 +2,4 @@
 pub mod embedding;
 pub mod fur;
 pub mod kinematic;
+pub mod roots;
