@@ -1,0 +1,137 @@
+"""The `kdsm` command: run built-in scenes and scene files."""
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from kdsm.errors import KdsmError
+
+DEFAULT_DEMO = "bear"
+DEFAULT_DEMO_SCALE = {"bear": 0.01}
+
+
+def _frames_arg(text: str) -> tuple[int | None, int | None]:
+    """'A:B' (inclusive A, exclusive B, either may be empty) or a single frame 'A'."""
+    try:
+        if ":" in text:
+            a, b = text.split(":", 1)
+            return (int(a) if a else None, int(b) if b else None)
+        a = int(text)
+        return (a, a + 1)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected A:B or a frame number, got {text!r}") from None
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return v
+
+
+def _count(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {text!r}")
+    return v
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="kdsm", description="Hair and fur through a kinematically deforming skinned mesh.")
+    p.add_argument("-v", "--verbose", action="store_true", help="log each stage")
+    sub = p.add_subparsers(dest="command", required=True)
+    d = sub.add_parser("demo", help="run a built-in scene end to end")
+    d.add_argument("scene", nargs="?", default=DEFAULT_DEMO, help=f"built-in scene (default {DEFAULT_DEMO})")
+    d.add_argument("--out", type=Path, default=None, help="run directory (default out/SCENE)")
+    d.add_argument("--frames", type=_count, default=None, help="number of frames (default: the whole animation)")
+    d.add_argument("--scale", type=_positive, default=None, help="hair count scale (1.0 = the paper's counts)")
+    d.add_argument("--no-preview", action="store_true", help="skip preview.mp4 and the PNGs")
+    r = sub.add_parser("run", help="run a scene file")
+    r.add_argument("scene_file", type=Path)
+    r.add_argument("--out", type=Path, default=None, help="run directory (default [output] dir, or out/NAME)")
+    r.add_argument("--frames", type=_frames_arg, default=None, help="frames A:B (B exclusive)")
+    sub.add_parser("scenes", help="list the built-in scenes")
+    return p
+
+
+def _frame_list(start, stop, total: int) -> list[int]:
+    start = 0 if start is None else start
+    stop = total if stop is None else stop
+    if start < 0 or start >= total or stop <= start:
+        raise KdsmError(f"--frames: {start}:{stop} is outside the animation's frames 0:{total}")
+    return list(range(start, min(stop, total)))
+
+
+def _build_scene(name: str, scale: float, seed: int = 0):
+    from kdsm import scenes
+
+    if name not in scenes.names():
+        raise KdsmError(f"unknown scene '{name}' (built-in scenes: {', '.join(scenes.names())})")
+    return scenes.build(name, scale=scale, seed=seed)
+
+
+def _summary(stats: dict, out: Path) -> str:
+    c = stats["counts"]
+    fr = stats["frames"]
+    worst_len = max(f["max_length_error"] for f in fr)
+    worst_pen = max(f["max_penetration"] for f in fr)
+    kin = sum(f["time_s"]["kinematic"] for f in fr) / len(fr)
+    return (f"{stats['scene']}: {c['strands']:,} strands, {c['particles']:,} particles, KDSM {c['kdsm_vertices']:,} "
+            f"vertices / {c['kdsm_tets']:,} tets; {len(fr)} frames, kinematic step {kin:.3f} s/frame; "
+            f"max length error {worst_len:.1e}, max penetration {worst_pen:.1e} m -> {out}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="kdsm: %(message)s")
+    try:
+        from kdsm.pipeline import RunOptions, run
+
+        if args.command == "scenes":
+            from kdsm import scenes
+
+            for n in scenes.names():
+                print(f"{n:12s} {scenes.describe(n)}")
+            return 0
+        if args.command == "demo":
+            scale = args.scale if args.scale is not None else DEFAULT_DEMO_SCALE.get(args.scene, 1.0)
+            spec = _build_scene(args.scene, scale)
+            frames = None if args.frames is None else _frame_list(0, args.frames, spec.body.frame_count)
+            out = args.out or Path("out") / args.scene
+            options = RunOptions(frames=frames, preview=not args.no_preview)
+        else:
+            from kdsm.scene import load_scene_file
+
+            sf = load_scene_file(args.scene_file)
+            spec = _build_scene(sf.builtin, sf.scale, sf.seed)
+            total = spec.body.frame_count
+            if args.frames is not None:
+                frames = _frame_list(args.frames[0], args.frames[1], total)
+            elif sf.start is not None or sf.end is not None:
+                frames = _frame_list(sf.start, None if sf.end is None else sf.end + 1, total)
+            else:
+                frames = None
+            out = args.out or sf.out_dir or Path("out") / sf.path.stem
+            options = RunOptions(frames=frames, cell_size=sf.cell_size, thickness=sf.thickness, repair=sf.repair,
+                                 preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height)
+        stats = run(spec.name, spec.body, spec.groom, out, options, kdsm_cell_size=spec.kdsm_cell_size)
+        print(_summary(stats, out))
+        return 0
+    except KdsmError as e:
+        print(f"kdsm: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("kdsm: interrupted; no partial output was left", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

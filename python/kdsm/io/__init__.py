@@ -1,0 +1,1 @@
+"""File formats: USD output (and, later, glTF / USD / meshio input)."""

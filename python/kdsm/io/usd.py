@@ -1,0 +1,105 @@
+"""USD output: the body, the hair and the KDSM of a run as one animated stage.
+
+Each prim's attribute default is the reference (rest) pose and its time samples are the
+animation, so a DCC shows the rest pose outside the frame range and the shot inside it.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+
+def _extent(points: np.ndarray) -> Vt.Vec3fArray:
+    lo = points.min(axis=0) if len(points) else np.zeros(3, np.float32)
+    hi = points.max(axis=0) if len(points) else np.zeros(3, np.float32)
+    return Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))])
+
+
+def _hair_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
+    pad = float(widths.max()) * 0.5 if len(widths) else 0.0
+    lo = (points.min(axis=0) - pad) if len(points) else np.zeros(3)
+    hi = (points.max(axis=0) + pad) if len(points) else np.zeros(3)
+    return Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))])
+
+
+class StageWriter:
+    """Writes `/World/Body` (Mesh), `/World/Hair` (linear BasisCurves with widths) and
+    `/World/Kdsm` (TetMesh) to `path`, through a temporary file renamed on `close()`.
+
+    body_vertices (N,3), triangles (M,3); hair_points (P,3), strand_offsets (S+1,), widths (P,);
+    kdsm_vertices (V,3), tets (T,4); all in the rest pose. `fps` sets timeCodesPerSecond.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, body_vertices, triangles, hair_points, strand_offsets,
+                 widths, kdsm_vertices, tets, fps: float, start: int, end: int, meters_per_unit: float = 1.0):
+        self.path = Path(path)
+        self._tmp = self.path.with_name(f".{self.path.stem}.{os.getpid()}.tmp{self.path.suffix}")
+        layer = Sdf.Layer.CreateNew(str(self._tmp))
+        stage = Usd.Stage.Open(layer)
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
+        stage.SetTimeCodesPerSecond(fps)
+        stage.SetFramesPerSecond(fps)
+        stage.SetStartTimeCode(start)
+        stage.SetEndTimeCode(end)
+        world = UsdGeom.Xform.Define(stage, "/World")
+        stage.SetDefaultPrim(world.GetPrim())
+
+        mesh = UsdGeom.Mesh.Define(stage, "/World/Body")
+        tri = np.ascontiguousarray(triangles, np.int32)
+        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(tri), 3, np.int32)))
+        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(tri.reshape(-1)))
+        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(body_vertices, np.float32)))
+        mesh.CreateExtentAttr(_extent(body_vertices))
+
+        curves = UsdGeom.BasisCurves.Define(stage, "/World/Hair")
+        curves.CreateTypeAttr(UsdGeom.Tokens.linear)
+        counts = np.diff(np.asarray(strand_offsets, np.int64)).astype(np.int32)
+        curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(counts))
+        curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(hair_points, np.float32)))
+        w = curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(np.ascontiguousarray(widths, np.float32)))
+        curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
+        self._widths = np.asarray(widths, np.float32)
+        curves.CreateExtentAttr(_hair_extent(hair_points, self._widths))
+        del w
+
+        tet = UsdGeom.TetMesh.Define(stage, "/World/Kdsm")
+        tets32 = np.ascontiguousarray(tets, np.int32)
+        tet.CreateTetVertexIndicesAttr(Vt.Vec4iArray.FromNumpy(tets32))
+        tet.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(kdsm_vertices, np.float32)))
+        tet.CreateExtentAttr(_extent(kdsm_vertices))
+        surface = UsdGeom.TetMesh.ComputeSurfaceFaces(tet, Usd.TimeCode.Default())
+        tet.CreateSurfaceFaceVertexIndicesAttr(surface)
+        # The KDSM is a working structure: visible on request, not in renders.
+        UsdGeom.Imageable(tet).CreatePurposeAttr(UsdGeom.Tokens.guide)
+
+        self._stage, self._layer = stage, layer
+        self._mesh, self._curves, self._tet = mesh, curves, tet
+
+    def add_frame(self, time_code: float, body_vertices, hair_points, kdsm_vertices) -> None:
+        """Time samples of one frame's positions (each (n,3), same counts as the rest pose)."""
+        t = Usd.TimeCode(time_code)
+        self._mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(body_vertices, np.float32)), t)
+        self._mesh.GetExtentAttr().Set(_extent(body_vertices), t)
+        self._curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(hair_points, np.float32)), t)
+        self._curves.GetExtentAttr().Set(_hair_extent(hair_points, self._widths), t)
+        self._tet.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(kdsm_vertices, np.float32)), t)
+        self._tet.GetExtentAttr().Set(_extent(kdsm_vertices), t)
+
+    def close(self) -> Path:
+        """Saves the stage and moves it into place."""
+        self._layer.Save()
+        del self._stage
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Drops the partial stage."""
+        try:
+            self._tmp.unlink()
+        except FileNotFoundError:
+            pass

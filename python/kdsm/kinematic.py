@@ -1,0 +1,74 @@
+"""Per-frame kinematic hair: body skinning, roots, and the kinematic step."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from kdsm import _core
+from kdsm.body import Body
+from kdsm.groom import Groom
+from kdsm.tetmesh import Embedding, Kdsm
+
+
+def skin_body(body: Body, frame: int) -> np.ndarray:
+    """(N,3) float32: the body's vertices at `frame` (LBS, or the point cache)."""
+    if body.point_cache is not None:
+        return np.ascontiguousarray(body.point_cache[frame], np.float32)
+    return _core.skin_points(body.rest_vertices, body.skin_weights, body.skinning_matrices(frame))
+
+
+def root_positions(body_vertices: np.ndarray, body: Body, groom: Groom) -> np.ndarray:
+    """(S,3) float32: each strand's root on the (deformed) body surface."""
+    return _core.root_positions(body_vertices, body.triangles, groom.root_triangle, groom.root_bary)
+
+
+@dataclass
+class KinematicReport:
+    """What one kinematic step measured: relative length error, depth inside the body (m),
+    and how many particles pushout moved."""
+
+    max_length_error: float
+    max_penetration: float
+    pushed: int
+
+
+def kinematic_step(
+    kdsm_vertices: np.ndarray,
+    kdsm: Kdsm,
+    embedding: Embedding,
+    groom: Groom,
+    body_vertices: np.ndarray,
+    body: Body,
+    *,
+    thickness: float,
+    rest_lengths: np.ndarray | None = None,
+    pushout: bool = True,
+    pushout_iterations: int = 8,
+) -> tuple[np.ndarray, KinematicReport]:
+    """Hair particle positions (P,3) float32 for one frame.
+
+    Reconstructs every particle from its embedding in the deformed `kdsm_vertices`, keeps the
+    root on the deformed body (`body_vertices`), restores rest segment lengths root to tip and
+    pushes particles closer than `thickness` metres to the body back out, exactly against
+    the deformed body mesh.
+    """
+    if rest_lengths is None:
+        rest_lengths = groom.rest_lengths()
+    roots = root_positions(body_vertices, body, groom)
+    points, report = _core.kinematic_step(
+        kdsm_vertices,
+        kdsm.tets,
+        groom.strand_offsets,
+        rest_lengths,
+        embedding.tet,
+        embedding.bary,
+        roots,
+        body_vertices,
+        body.triangles,
+        float(thickness),
+        int(pushout_iterations) if pushout else 0,
+    )
+    return points, KinematicReport(
+        float(report["max_length_error"]), float(report["max_penetration"]), int(report["pushed"])
+    )
