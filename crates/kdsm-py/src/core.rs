@@ -1,5 +1,7 @@
 //! Bindings of the KDSM pipeline stages: lattice, build, embedding, skinning, kinematic step.
-use kdsm_core::hair::embedding;
+use kdsm_core::geometry::body_distance::BodyDistance;
+use kdsm_core::geometry::sdf_grid::DistanceBounds;
+use kdsm_core::hair::{embedding, kinematic};
 use kdsm_core::mesh::bcc::{build_kdsm, BccLattice, BuildError, KdsmRegion};
 use kdsm_core::skin::{lbs, weights};
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
@@ -191,6 +193,84 @@ fn root_positions<'py>(
     to_numpy_rows(py, out)
 }
 
+/// kinematic_step(kdsm_vertices (V,3) f32, tets (T,4) u32, strand_offsets (S+1,) u32,
+/// rest_lengths (P,) f32, tet (P,) u32, bary (P,3) f32, roots (S,3) f32,
+/// body_vertices (N,3) f32, body_triangles (M,3) u32, thickness m, pushout_iterations)
+/// -> (points (P,3) f32, dict(max_length_error, max_penetration, pushed))
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn kinematic_step<'py>(
+    py: Python<'py>,
+    kdsm_vertices: PyReadonlyArray2<'py, f32>,
+    tets: PyReadonlyArray2<'py, u32>,
+    strand_offsets: PyReadonlyArray1<'py, u32>,
+    rest_lengths: PyReadonlyArray1<'py, f32>,
+    tet: PyReadonlyArray1<'py, u32>,
+    bary: PyReadonlyArray2<'py, f32>,
+    roots: PyReadonlyArray2<'py, f32>,
+    body_vertices: PyReadonlyArray2<'py, f32>,
+    body_triangles: PyReadonlyArray2<'py, u32>,
+    thickness: f32,
+    pushout_iterations: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let v = rows::<f32, 3>(&kdsm_vertices, "kdsm_vertices", "float32")?;
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    check_indices(t, v.len(), "tets")?;
+    let b = rows::<f32, 3>(&bary, "bary", "float32")?;
+    let p = b.len();
+    let e = flat(&tet, "tet", Some(p))?;
+    if let Some(bad) = e.iter().find(|&&x| x as usize >= t.len()) {
+        return Err(PyValueError::new_err(format!("tet: index {bad} past the {} tets", t.len())));
+    }
+    let off = flat(&strand_offsets, "strand_offsets", None)?;
+    if off.is_empty() || off[0] != 0 || *off.last().unwrap() as usize != p || off.windows(2).any(|w| w[1] < w[0]) {
+        return Err(PyValueError::new_err(format!(
+            "strand_offsets: expected non-decreasing offsets from 0 to {p} (the particle count)")));
+    }
+    let rl = flat(&rest_lengths, "rest_lengths", Some(p))?;
+    let r = rows::<f32, 3>(&roots, "roots", "float32")?;
+    if r.len() + 1 != off.len() {
+        return Err(PyValueError::new_err(format!("roots: expected {} rows (one per strand), got {}", off.len() - 1, r.len())));
+    }
+    let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
+    let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
+    check_indices(bt, bv.len(), "body_triangles")?;
+    if !(thickness >= 0.0) {
+        return Err(PyValueError::new_err(format!("thickness: expected a non-negative length, got {thickness}")));
+    }
+    let mut out = vec![[0f32; 3]; p];
+    let report = py.detach(|| {
+        let strands = kinematic::EmbeddedStrands { strand_offsets: off, rest_lengths: rl, tet: e, bary: b };
+        let params = kinematic::KinematicParams { thickness, pushout_iterations };
+        if bt.is_empty() {
+            return kinematic::kinematic_step(v, t, &strands, r, None, &params, &mut out);
+        }
+        let distance = BodyDistance::new(bv, bt);
+        let (lo, hi) = bounds_of(bv);
+        let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
+        let bounds = DistanceBounds::new(&distance, lo, hi, 2.0 * thickness + 0.02 * extent, extent / 48.0);
+        let body = kinematic::PushoutBody { distance: &distance, bounds: &bounds };
+        kinematic::kinematic_step(v, t, &strands, r, Some(body), &params, &mut out)
+    });
+    let d = PyDict::new(py);
+    d.set_item("max_length_error", report.max_length_error)?;
+    d.set_item("max_penetration", report.max_penetration)?;
+    d.set_item("pushed", report.pushed)?;
+    Ok((to_numpy_rows(py, out)?, d).into_pyobject(py)?.into_any())
+}
+
+fn bounds_of(v: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in v {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
+
 /// Adds this file's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bcc_lattice, m)?)?;
@@ -201,5 +281,6 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(transfer_weights, m)?)?;
     m.add_function(wrap_pyfunction!(smooth_weights, m)?)?;
     m.add_function(wrap_pyfunction!(root_positions, m)?)?;
+    m.add_function(wrap_pyfunction!(kinematic_step, m)?)?;
     Ok(())
 }

@@ -45,3 +45,12 @@ impl SignedDistance for Sphere {
         Some(SurfaceSample { signed_distance: sd, normal: n })
     }
 }
+
+impl SignedDistance for super::body_distance::BodyDistance {
+    fn signed_distance(&self, p: [f32; 3]) -> f32 {
+        super::body_distance::BodyDistance::signed_distance(self, p)
+    }
+    fn sample(&self, p: [f32; 3], max_distance: f32) -> Option<SurfaceSample> {
+        self.closest(p, max_distance).map(|c| SurfaceSample { signed_distance: c.signed_distance, normal: c.normal })
+    }
+}
