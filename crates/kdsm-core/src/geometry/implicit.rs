@@ -120,6 +120,11 @@ impl Implicit {
         }
     }
 
+    /// Smooth-union distances of many points: `points` #N by 3 → #N, parallel.
+    pub fn distance_many(&self, points: &[[f32; 3]]) -> Vec<f32> {
+        points.par_iter().map(|p| self.distance(*p)).collect()
+    }
+
     /// Per-primitive distances of many points: `points` #N by 3 → #N by K, row-major.
     pub fn primitive_distances_many(&self, points: &[[f32; 3]]) -> Vec<f32> {
         let k = self.primitives.len();
