@@ -1,0 +1,48 @@
+"""Procedural reference scenes: deterministic bodies with skeleton animation and grooms."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from kdsm.body import Body
+from kdsm.groom import Groom
+
+
+@dataclass
+class SceneSpec:
+    """A ready-to-simulate scene.
+
+    name            scene name
+    body            skinned, animated body (rest mesh closed and manifold)
+    groom           rest-pose strands bound to body triangles
+    description     one line for humans
+    frames          default frame count of the animation
+    kdsm_cell_size  KDSM tet size in metres, None = let the KDSM builder choose
+    """
+
+    name: str
+    body: Body
+    groom: Groom
+    description: str
+    frames: int
+    kdsm_cell_size: float | None = None
+
+
+def _builders():
+    from kdsm.scenes import bear, mohawk
+
+    return {"mohawk": mohawk.build, "bear": bear.build}
+
+
+def names() -> list[str]:
+    """Names of the known scenes."""
+    return list(_builders())
+
+
+def build(name: str, scale: float = 1.0, seed: int = 0) -> SceneSpec:
+    """Builds scene `name`; `scale` multiplies strand and particle counts (rounded)."""
+    builders = _builders()
+    if name not in builders:
+        raise KeyError(f"unknown scene {name!r}; known scenes: {', '.join(builders)}")
+    if not scale > 0:
+        raise ValueError("scale must be positive")
+    return builders[name](scale=scale, seed=seed)
