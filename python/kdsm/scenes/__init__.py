@@ -33,6 +33,17 @@ def _builders():
     return {"mohawk": mohawk.build, "bear": bear.build}
 
 
+_DESCRIPTIONS = {
+    "mohawk": "head and neck turning and nodding, 1,263 mohawk strands / 15,784 particles (2 s)",
+    "bear": "quadruped trotting, fur over the body: 540,078 strands / 20,885,989 particles at --scale 1",
+}
+
+
+def describe(name: str) -> str:
+    """One line about scene `name`."""
+    return _DESCRIPTIONS.get(name, "")
+
+
 def names() -> list[str]:
     """Names of the known scenes."""
     return list(_builders())
