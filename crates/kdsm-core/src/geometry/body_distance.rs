@@ -432,6 +432,11 @@ impl BodyDistance {
         self.closest(p, f32::INFINITY).map_or(f32::INFINITY, |c| c.signed_distance)
     }
 
+    /// `closest` for many points, parallel over points. `points` #P by 3; returns #P.
+    pub fn closest_many(&self, points: &[[f32; 3]], max_distance: f32) -> Vec<Option<ClosestPoint>> {
+        points.par_iter().with_min_len(256).map(|&p| self.closest(p, max_distance)).collect()
+    }
+
     /// Signed distances of many points, parallel over points. `points` #P by 3; returns #P.
     pub fn signed_distances(&self, points: &[[f32; 3]]) -> Vec<f32> {
         points.par_iter().with_min_len(256).map(|&p| self.signed_distance(p)).collect()
