@@ -135,7 +135,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
 
     Writes scene.usdc, stats.json and (with options.preview) preview.mp4 and preview_NNNN.png.
     """
-    from kdsm import preview as pv
+    if options.preview:
+        from kdsm import preview as pv
     from kdsm.io.usd import StageWriter
 
     options = options or RunOptions()

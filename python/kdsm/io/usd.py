@@ -103,3 +103,21 @@ class StageWriter:
             self._tmp.unlink()
         except FileNotFoundError:
             pass
+
+
+def write_stage(path, body, groom, kdsm, frames, *, start: int | None = None, end: int | None = None) -> Path:
+    """Writes a whole run at once: `frames` is a list of (frame, body_vertices (N,3),
+    hair_points (P,3), kdsm_vertices (V,3)); the rest pose comes from body, groom and kdsm."""
+    frames = list(frames)
+    codes = [f for f, *_ in frames] or [0]
+    writer = StageWriter(
+        path, body_vertices=body.rest_vertices, triangles=body.triangles, hair_points=groom.points,
+        strand_offsets=groom.strand_offsets, widths=groom.widths, kdsm_vertices=kdsm.vertices, tets=kdsm.tets,
+        fps=body.fps, start=min(codes) if start is None else start, end=max(codes) if end is None else end)
+    try:
+        for f, b, h, k in frames:
+            writer.add_frame(f, b, h, k)
+    except BaseException:
+        writer.abort()
+        raise
+    return writer.close()

@@ -11,6 +11,7 @@ from kdsm.scenes.solid import Solid
 STRANDS = 540_078
 PARTICLES = 20_885_989
 FPS = 24.0
+KDSM_CELL = 0.1  # BCC cube edge, m: a KDSM near the paper's 3,727 vertices / 16,170 tets
 FRAMES = 48
 GAIT_PERIOD = 1.0  # seconds per stride
 SPEED = 0.9  # m/s forward (+z)
@@ -122,6 +123,6 @@ def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES):
         curl=0.004, curl_turns=1.5, noise=0.003, root_width=1.2e-3, seed=seed,
     )
     return SceneSpec(
-        name="bear", body=body, groom=groom, frames=frames,
+        name="bear", body=body, groom=groom, frames=frames, kdsm_cell_size=KDSM_CELL,
         description="Quadruped (1 m shoulder, 2.3 m long) trotting forward; 8 cm fur over the whole body.",
     )

@@ -11,6 +11,7 @@ from kdsm.scenes.solid import Solid
 STRANDS = 1_263
 PARTICLES = 15_784
 FPS = 24.0
+KDSM_CELL = 0.09  # BCC cube edge, m: a KDSM near the paper's 262 vertices / 895 tets
 FRAMES = 48
 JOINTS = ["root", "neck", "head"]
 PARENTS = np.array([-1, 0, 1], dtype=np.int32)
@@ -68,6 +69,6 @@ def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES):
         noise=0.002, root_width=4e-4, seed=seed,
     )
     return SceneSpec(
-        name="mohawk", body=body, groom=groom, frames=frames,
+        name="mohawk", body=body, groom=groom, frames=frames, kdsm_cell_size=KDSM_CELL,
         description="Head and neck (0.32 m) turning and nodding; a standing 10 cm mohawk strip.",
     )
