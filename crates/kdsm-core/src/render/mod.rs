@@ -1,1 +1,145 @@
-//! Software preview renderer.
+//! Software preview renderer: a body mesh and its hair strands to an RGB8 image.
+//!
+//! Pipeline, each stage parallel with rayon and deterministic (same bytes for any thread
+//! count): project and shade hair particles ([`hair_prep`]) and body triangles
+//! ([`body_prep`]); bin both to 32x32-pixel screen tiles ([`binning`]); rasterise every tile
+//! independently at `supersample`x resolution with a z-buffer and box-filter it down
+//! ([`raster`]). Hair is drawn as capsules along consecutive particles of each strand,
+//! shaded with Kajiya–Kay; the body with Lambert ([`shading`]).
+//!
+//! Units: metres, Y up; pixel conventions in [`camera`].
+pub mod camera;
+pub mod color;
+pub mod options;
+
+mod binning;
+mod body_prep;
+mod hair_prep;
+mod raster;
+mod shading;
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+pub use camera::Camera;
+pub use options::RenderOptions;
+
+use binning::{Bins, TileGrid};
+use hair_prep::SEGMENT_FLAG;
+use raster::{HairWidth, TileBuffer};
+use shading::Shading;
+
+/// Renders one frame.
+///
+/// * `body_vertices`: body mesh positions, world space (m), `N`.
+/// * `body_triangles`: vertex indices per triangle, `M`; any winding (two-sided).
+/// * `hair_points`: hair particle positions, world space (m), `P`.
+/// * `strand_offsets`: CSR, `S + 1` entries; strand `s` is particles
+///   `strand_offsets[s]..strand_offsets[s+1]`, root first. Consecutive particles of a strand
+///   are joined by a segment.
+///
+/// Returns sRGB8 RGB, row-major, top row first: `camera.height * camera.width * 3` bytes
+/// (empty if either is zero).
+///
+/// Never panics on bad geometry: non-finite points, zero-length segments, zero-area or
+/// out-of-range triangles, and malformed offsets are skipped; primitives crossing the near
+/// plane ([`Camera::near_plane`]) are clipped there; anything behind it is dropped.
+pub fn render(
+    camera: &Camera,
+    body_vertices: &[[f32; 3]],
+    body_triangles: &[[u32; 3]],
+    hair_points: &[[f32; 3]],
+    strand_offsets: &[u32],
+    options: &RenderOptions,
+) -> Vec<u8> {
+    let (width, height) = (camera.width as usize, camera.height as usize);
+    if width == 0 || height == 0 {
+        return Vec::new();
+    }
+    let ss = options.samples_per_axis();
+    let view = camera::View::new(camera, ss);
+    let shading = Shading::new(options);
+    let grid = TileGrid::new(camera.width, camera.height, ss);
+
+    let hair = hair_prep::prepare(&view, &shading, hair_points, strand_offsets);
+    let tris = body_prep::prepare(&view, body_vertices, body_triangles);
+    let hair_width = hair_width(options, &view, &grid, ss);
+
+    let tri_bins = Bins::build(&grid, tris.len(), |k, out| {
+        let t = &tris[k];
+        let lo = [t.xy[0][0].min(t.xy[1][0]).min(t.xy[2][0]), t.xy[0][1].min(t.xy[1][1]).min(t.xy[2][1])];
+        let hi = [t.xy[0][0].max(t.xy[1][0]).max(t.xy[2][0]), t.xy[0][1].max(t.xy[1][1]).max(t.xy[2][1])];
+        grid.cover_box(lo, hi, |tile| out.push((tile, k as u32)));
+    });
+    let verts = &hair.vertices;
+    let seg_bins = Bins::build(&grid, verts.len(), |i, out| {
+        let a = &verts[i];
+        if a.rgb_flags & SEGMENT_FLAG != 0 {
+            let b = &verts[i + 1];
+            let r = hair_width.radius(a, b);
+            grid.cover_capsule([a.x, a.y], [b.x, b.y], r, |tile| out.push((tile, i as u32)));
+        }
+    });
+    let clip_bins = Bins::build(&grid, hair.clipped.len(), |k, out| {
+        let [a, b] = &hair.clipped[k];
+        let r = hair_width.radius(a, b);
+        grid.cover_capsule([a.x, a.y], [b.x, b.y], r, |tile| out.push((tile, k as u32)));
+    });
+
+    let (bg_top, bg_bottom) = background(options);
+    let tiles: Vec<Vec<u8>> = (0..grid.count())
+        .into_par_iter()
+        .map_init(TileBuffer::default, |buf, t| {
+            buf.reset(&grid, t, bg_top, bg_bottom);
+            for k in tri_bins.tile(t) {
+                buf.draw_triangle(&tris[k as usize], &shading);
+            }
+            for i in seg_bins.tile(t) {
+                let (a, b) = (&verts[i as usize], &verts[i as usize + 1]);
+                buf.draw_segment(a, b, hair_width.radius(a, b));
+            }
+            for k in clip_bins.tile(t) {
+                let [a, b] = &hair.clipped[k as usize];
+                buf.draw_segment(a, b, hair_width.radius(a, b));
+            }
+            let mut out = Vec::new();
+            buf.resolve(ss, &mut out);
+            out
+        })
+        .collect();
+
+    let mut image = vec![0u8; width * height * 3];
+    for (t, pixels) in tiles.iter().enumerate() {
+        let [x0, y0, x1, _] = grid.rect(t).map(|v| (v / ss) as usize);
+        let row_bytes = (x1 - x0) * 3;
+        for (j, src) in pixels.chunks_exact(row_bytes).enumerate() {
+            let dst = ((y0 + j) * width + x0) * 3;
+            image[dst..dst + row_bytes].copy_from_slice(src);
+        }
+    }
+    image
+}
+
+/// Hair radius rule in samples for this frame.
+fn hair_width(options: &RenderOptions, view: &camera::View, grid: &TileGrid, ss: u32) -> HairWidth {
+    let positive = |v: f32, fallback: f32| if v.is_finite() && v > 0.0 { v } else { fallback };
+    let min_radius = 0.5 * positive(options.hair_min_width_px, 1.0) * ss as f32;
+    let world = if options.hair_width_m.is_finite() { options.hair_width_m.max(0.0) } else { 0.0 };
+    HairWidth {
+        min_radius,
+        world_radius_focal: 0.5 * world * view.focal,
+        max_radius: (grid.width.max(grid.height) as f32 / 16.0).max(min_radius),
+    }
+}
+
+/// Background gradient end colours, sanitised.
+fn background(options: &RenderOptions) -> (Vec3, Vec3) {
+    let finite = |c: [f32; 3]| {
+        let v = Vec3::from(c);
+        if v.is_finite() { v.max(Vec3::ZERO) } else { Vec3::ZERO }
+    };
+    (finite(options.background_top), finite(options.background_bottom))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,111 @@
+//! Look of a preview render: anti-aliasing, background, light, materials, hair width.
+//!
+//! All colours are linear RGB in [0, 1]; the renderer encodes its output as sRGB.
+
+/// Options of [`crate::render::render`]. Plain data with [`Default`] and `with_*` builders.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Samples per pixel along each axis (the image is rendered at this multiple of its size
+    /// and box-filtered down). Clamped to 1..=8. Default 2 (4 samples per pixel).
+    pub supersample: u32,
+    /// Background colour at the top row (linear RGB).
+    pub background_top: [f32; 3],
+    /// Background colour at the bottom row (linear RGB); rows in between blend linearly.
+    pub background_bottom: [f32; 3],
+    /// Direction from the scene towards the key light, world space (unitless, normalised
+    /// internally; a zero or non-finite vector means straight up).
+    pub light_direction: [f32; 3],
+    /// Key light colour times intensity (linear RGB).
+    pub light_color: [f32; 3],
+    /// Ambient light level, fraction of the key light, in [0, 1].
+    pub ambient: f32,
+    /// Body surface albedo (linear RGB).
+    pub body_color: [f32; 3],
+    /// Hair colour at the root, the first particle of a strand (linear RGB).
+    pub hair_root_color: [f32; 3],
+    /// Hair colour at the tip, the last particle of a strand (linear RGB).
+    pub hair_tip_color: [f32; 3],
+    /// Kajiya–Kay specular exponent (unitless, > 0); higher is a tighter highlight.
+    pub hair_specular_exponent: f32,
+    /// Weight of the Kajiya–Kay specular term (unitless).
+    pub hair_specular_strength: f32,
+    /// Physical hair diameter (m). Hairs close to the camera get wider than
+    /// `hair_min_width_px`; 0 disables.
+    pub hair_width_m: f32,
+    /// Minimum on-screen hair width, output pixels (> 0). Hairs are drawn as capsules at
+    /// least this wide, so thin distant hair never vanishes between samples.
+    pub hair_min_width_px: f32,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            supersample: 2,
+            background_top: [0.18, 0.20, 0.24],
+            background_bottom: [0.035, 0.035, 0.045],
+            light_direction: [-0.45, 0.8, 0.55],
+            light_color: [1.0, 0.97, 0.92],
+            ambient: 0.22,
+            body_color: [0.50, 0.38, 0.32],
+            hair_root_color: [0.045, 0.028, 0.018],
+            hair_tip_color: [0.42, 0.27, 0.13],
+            hair_specular_exponent: 80.0,
+            hair_specular_strength: 0.30,
+            hair_width_m: 80e-6,
+            hair_min_width_px: 1.0,
+        }
+    }
+}
+
+impl RenderOptions {
+    /// Sets [`RenderOptions::supersample`].
+    pub fn with_supersample(mut self, samples_per_axis: u32) -> Self {
+        self.supersample = samples_per_axis;
+        self
+    }
+
+    /// Sets a vertical background gradient (linear RGB, top row then bottom row).
+    pub fn with_background(mut self, top: [f32; 3], bottom: [f32; 3]) -> Self {
+        self.background_top = top;
+        self.background_bottom = bottom;
+        self
+    }
+
+    /// Sets [`RenderOptions::light_direction`] (towards the light, world space).
+    pub fn with_light_direction(mut self, direction: [f32; 3]) -> Self {
+        self.light_direction = direction;
+        self
+    }
+
+    /// Sets [`RenderOptions::body_color`] (linear RGB).
+    pub fn with_body_color(mut self, color: [f32; 3]) -> Self {
+        self.body_color = color;
+        self
+    }
+
+    /// Sets the root-to-tip hair colours (linear RGB).
+    pub fn with_hair_colors(mut self, root: [f32; 3], tip: [f32; 3]) -> Self {
+        self.hair_root_color = root;
+        self.hair_tip_color = tip;
+        self
+    }
+
+    /// Sets the Kajiya–Kay specular exponent and weight (unitless).
+    pub fn with_hair_specular(mut self, exponent: f32, strength: f32) -> Self {
+        self.hair_specular_exponent = exponent;
+        self.hair_specular_strength = strength;
+        self
+    }
+
+    /// Sets the hair width: physical diameter (m) and on-screen minimum (output pixels).
+    pub fn with_hair_width(mut self, width_m: f32, min_width_px: f32) -> Self {
+        self.hair_width_m = width_m;
+        self.hair_min_width_px = min_width_px;
+        self
+    }
+
+    /// Supersampling factor actually used: [`RenderOptions::supersample`] clamped to 1..=8.
+    pub fn samples_per_axis(&self) -> u32 {
+        self.supersample.clamp(1, 8)
+    }
+}

@@ -1,0 +1,276 @@
+//! Per-tile rasterisation: z-buffered body triangles and hair capsules at supersampled
+//! resolution, then a box filter down to output pixels.
+//!
+//! Depth is stored as inverse view depth, which is linear in screen space for both
+//! triangles and line segments, so interpolating it is exact. Nearer wins; on an exact
+//! tie the primitive drawn first (lower input index, triangles before hair) stays.
+use glam::Vec3;
+
+use super::binning::{capsule_x_span, TileGrid};
+use super::body_prep::RasterTri;
+use super::color;
+use super::hair_prep::HairVertex;
+use super::shading::Shading;
+
+/// On-screen hair radius rule for a frame.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HairWidth {
+    /// Minimum radius, samples.
+    pub min_radius: f32,
+    /// Physical radius times focal length (m * samples); multiplied by inverse depth gives
+    /// the projected radius in samples.
+    pub world_radius_focal: f32,
+    /// Upper bound on the radius, samples: hair grazing the lens must not flood the frame.
+    pub max_radius: f32,
+}
+
+impl HairWidth {
+    /// Radius (samples) of the segment between two vertices: the wider projected end.
+    #[inline]
+    pub fn radius(&self, a: &HairVertex, b: &HairVertex) -> f32 {
+        (self.world_radius_focal * a.inv_z.max(b.inv_z)).clamp(self.min_radius, self.max_radius)
+    }
+}
+
+/// Depth and colour samples of one tile, reused across tiles by a worker thread.
+#[derive(Debug, Default)]
+pub(crate) struct TileBuffer {
+    /// Sample rectangle of the tile in the image, `[x0, y0, x1, y1)`.
+    rect: [u32; 4],
+    /// Inverse depth per sample (1/m); 0 is infinitely far (background).
+    inv_z: Vec<f32>,
+    /// Linear RGB per sample.
+    rgb: Vec<Vec3>,
+}
+
+impl TileBuffer {
+    fn w(&self) -> usize {
+        (self.rect[2] - self.rect[0]) as usize
+    }
+    fn h(&self) -> usize {
+        (self.rect[3] - self.rect[1]) as usize
+    }
+
+    /// Prepares the buffer for tile `t` of `grid`, filled with the vertical background
+    /// gradient from `top` to `bottom` (linear RGB).
+    pub fn reset(&mut self, grid: &TileGrid, t: usize, top: Vec3, bottom: Vec3) {
+        self.rect = grid.rect(t);
+        let (w, h) = (self.w(), self.h());
+        self.inv_z.clear();
+        self.inv_z.resize(w * h, 0.0);
+        self.rgb.clear();
+        for j in 0..h {
+            let s = (self.rect[1] as f32 + j as f32 + 0.5) / grid.height as f32;
+            let c = top.lerp(bottom, s);
+            self.rgb.extend(std::iter::repeat_n(c, w));
+        }
+    }
+
+    /// Inclusive range of sample indices (local to the tile, length `n`) whose centres lie in
+    /// `[lo, hi]`, with `origin` the tile's first sample coordinate.
+    #[inline]
+    fn sample_range(lo: f32, hi: f32, origin: u32, n: usize) -> Option<(usize, usize)> {
+        let first = (lo - origin as f32 - 0.5).ceil().max(0.0);
+        let last = (hi - origin as f32 - 0.5).floor().min(n as f32 - 1.0);
+        // Comparisons are false for NaN, so garbage ranges are rejected too.
+        (first <= last).then(|| (first as usize, last as usize))
+    }
+
+    /// Draws the hair capsule between `a` and `b` (radius `r`, samples), colour and depth
+    /// interpolated at the nearest point of the centre line.
+    pub fn draw_segment(&mut self, a: &HairVertex, b: &HairVertex, r: f32) {
+        let (pa, pb) = ([a.x, a.y], [b.x, b.y]);
+        let (dx, dy) = (b.x - a.x, b.y - a.y);
+        let len2 = dx * dx + dy * dy;
+        // A segment seen end-on projects to a dot; any t then gives the same point.
+        let inv_len2 = if len2 > 1e-12 { 1.0 / len2 } else { 0.0 };
+        let (ca, cb) = (Vec3::from(color::unpack(a.rgb_flags)), Vec3::from(color::unpack(b.rgb_flags)));
+        let dz = b.inv_z - a.inv_z;
+        let r2 = r * r;
+        let (w, h) = (self.w(), self.h());
+        let (ox, oy) = (self.rect[0], self.rect[1]);
+        let Some((j0, j1)) = Self::sample_range(a.y.min(b.y) - r, a.y.max(b.y) + r, oy, h) else {
+            return;
+        };
+        for j in j0..=j1 {
+            let yc = oy as f32 + j as f32 + 0.5;
+            let Some((xlo, xhi)) = capsule_x_span(pa, pb, r, yc, yc) else { continue };
+            let Some((i0, i1)) = Self::sample_range(xlo, xhi, ox, w) else { continue };
+            let ey = yc - a.y;
+            let row = j * w;
+            for i in i0..=i1 {
+                let xc = ox as f32 + i as f32 + 0.5;
+                let ex = xc - a.x;
+                let t = ((ex * dx + ey * dy) * inv_len2).clamp(0.0, 1.0);
+                let (qx, qy) = (ex - t * dx, ey - t * dy);
+                if qx * qx + qy * qy > r2 {
+                    continue;
+                }
+                let iz = a.inv_z + t * dz;
+                let k = row + i;
+                if iz > self.inv_z[k] {
+                    self.inv_z[k] = iz;
+                    self.rgb[k] = ca.lerp(cb, t);
+                }
+            }
+        }
+    }
+
+    /// Draws a body triangle: sample centres inside or on its edges (shared edges are drawn
+    /// twice rather than risking cracks), perspective-correct normals, Lambert shading.
+    pub fn draw_triangle(&mut self, tri: &RasterTri, shading: &Shading) {
+        // f64 edge functions: near-plane clipping can put vertices at huge coordinates,
+        // where f32 products would lose whole samples.
+        let p = tri.xy.map(|v| [v[0] as f64, v[1] as f64]);
+        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        if !(area.abs() > 1e-9) {
+            return;
+        }
+        let inv_area = 1.0 / area;
+        // Edge k is opposite vertex k: e_k(x, y) = A x + B y + C, scaled so that it is the
+        // barycentric weight of vertex k.
+        let edge = |a: [f64; 2], b: [f64; 2]| {
+            let (ea, eb) = ((a[1] - b[1]) * inv_area, (b[0] - a[0]) * inv_area);
+            (ea, eb, -(ea * a[0] + eb * a[1]))
+        };
+        let e = [edge(p[1], p[2]), edge(p[2], p[0]), edge(p[0], p[1])];
+        let lo = [tri.xy[0][0].min(tri.xy[1][0]).min(tri.xy[2][0]), tri.xy[0][1].min(tri.xy[1][1]).min(tri.xy[2][1])];
+        let hi = [tri.xy[0][0].max(tri.xy[1][0]).max(tri.xy[2][0]), tri.xy[0][1].max(tri.xy[1][1]).max(tri.xy[2][1])];
+        let (w, h) = (self.w(), self.h());
+        let (ox, oy) = (self.rect[0], self.rect[1]);
+        let (Some((i0, i1)), Some((j0, j1))) =
+            (Self::sample_range(lo[0], hi[0], ox, w), Self::sample_range(lo[1], hi[1], oy, h))
+        else {
+            return;
+        };
+        let iz = tri.inv_z;
+        let n_over_z = [tri.normal[0] * iz[0], tri.normal[1] * iz[1], tri.normal[2] * iz[2]];
+        for j in j0..=j1 {
+            let yc = oy as f64 + j as f64 + 0.5;
+            for i in i0..=i1 {
+                let xc = ox as f64 + i as f64 + 0.5;
+                let l = e.map(|(a, b, c)| a * xc + b * yc + c);
+                if l[0] < 0.0 || l[1] < 0.0 || l[2] < 0.0 {
+                    continue;
+                }
+                let l = l.map(|v| v as f32);
+                let z = l[0] * iz[0] + l[1] * iz[1] + l[2] * iz[2];
+                let k = j * w + i;
+                if z > self.inv_z[k] {
+                    self.inv_z[k] = z;
+                    let n = (n_over_z[0] * l[0] + n_over_z[1] * l[1] + n_over_z[2] * l[2])
+                        .try_normalize()
+                        .unwrap_or(tri.normal[0]);
+                    self.rgb[k] = shading.body(n);
+                }
+            }
+        }
+    }
+
+    /// Box-filters `ss` x `ss` samples per output pixel and writes sRGB8 RGB, row-major,
+    /// into `out` (the tile's pixels only, `3 * width_px * height_px` bytes).
+    pub fn resolve(&self, ss: u32, out: &mut Vec<u8>) {
+        let ss = ss as usize;
+        let (w, h) = (self.w(), self.h());
+        let (pw, ph) = (w / ss, h / ss);
+        let norm = 1.0 / (ss * ss) as f32;
+        out.clear();
+        out.reserve(pw * ph * 3);
+        for py in 0..ph {
+            for px in 0..pw {
+                let mut sum = Vec3::ZERO;
+                for sy in 0..ss {
+                    let row = (py * ss + sy) * w + px * ss;
+                    for c in &self.rgb[row..row + ss] {
+                        sum += *c;
+                    }
+                }
+                let c = sum * norm;
+                out.extend_from_slice(&[color::encode(c.x), color::encode(c.y), color::encode(c.z)]);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::options::RenderOptions;
+
+    fn buffer(px: u32) -> (TileBuffer, TileGrid) {
+        let grid = TileGrid::new(px, px, 1);
+        let mut b = TileBuffer::default();
+        b.reset(&grid, 0, Vec3::ZERO, Vec3::ZERO);
+        (b, grid)
+    }
+
+    fn vert(x: f32, y: f32, inv_z: f32, rgb: [f32; 3]) -> HairVertex {
+        HairVertex { x, y, inv_z, rgb_flags: color::pack(rgb) }
+    }
+
+    fn covered(b: &TileBuffer) -> Vec<(usize, usize)> {
+        let w = b.w();
+        (0..b.inv_z.len()).filter(|&k| b.inv_z[k] > 0.0).map(|k| (k % w, k / w)).collect()
+    }
+
+    #[test]
+    fn segment_covers_samples_within_radius() {
+        let (mut b, _) = buffer(32);
+        b.draw_segment(&vert(4.0, 10.0, 1.0, [1.0; 3]), &vert(20.0, 10.0, 1.0, [1.0; 3]), 1.0);
+        let c = covered(&b);
+        // Rows 9 and 10 (centres 9.5, 10.5), columns whose centres are within [3, 21].
+        assert_eq!(c.len(), 2 * 18);
+        assert!(c.iter().all(|&(x, y)| (3..=20).contains(&x) && (9..=10).contains(&y)));
+    }
+
+    #[test]
+    fn nearer_segment_wins_regardless_of_order() {
+        for order in [false, true] {
+            let (mut b, _) = buffer(16);
+            let near = (vert(0.0, 8.0, 2.0, [1.0, 0.0, 0.0]), vert(16.0, 8.0, 2.0, [1.0, 0.0, 0.0]));
+            let far = (vert(8.0, 0.0, 1.0, [0.0, 1.0, 0.0]), vert(8.0, 16.0, 1.0, [0.0, 1.0, 0.0]));
+            let (first, second) = if order { (near, far) } else { (far, near) };
+            b.draw_segment(&first.0, &first.1, 1.0);
+            b.draw_segment(&second.0, &second.1, 1.0);
+            let k = 8 * 16 + 8; // crossing sample
+            assert_eq!(b.rgb[k], Vec3::new(1.0, 0.0, 0.0));
+            assert_eq!(b.inv_z[k], 2.0);
+        }
+    }
+
+    #[test]
+    fn triangle_fills_its_interior_and_depth_interpolates() {
+        let (mut b, _) = buffer(32);
+        let shading = Shading::new(&RenderOptions::default());
+        let tri = RasterTri {
+            xy: [[0.0, 0.0], [32.0, 0.0], [0.0, 32.0]],
+            inv_z: [1.0, 2.0, 1.0],
+            normal: [Vec3::Z; 3],
+        };
+        b.draw_triangle(&tri, &shading);
+        let c = covered(&b);
+        // Sample centres with x + y <= 32 - 1 (i.e. (i+.5)+(j+.5) <= 32).
+        assert_eq!(c.len(), (1..=32).sum::<usize>());
+        let k = 2 * 32 + 20; // x centre 20.5
+        assert!((b.inv_z[k] - (1.0 + 20.5 / 32.0)).abs() < 1e-5);
+        // Winding does not matter.
+        let (mut b2, _) = buffer(32);
+        b2.draw_triangle(&RasterTri { xy: [tri.xy[0], tri.xy[2], tri.xy[1]], inv_z: [1.0, 1.0, 2.0], ..tri }, &shading);
+        assert_eq!(covered(&b2), c);
+    }
+
+    #[test]
+    fn resolve_box_filters_in_linear_light() {
+        let grid = TileGrid::new(2, 1, 2);
+        let mut b = TileBuffer::default();
+        b.reset(&grid, 0, Vec3::ZERO, Vec3::ZERO);
+        // Left pixel: half its samples white.
+        b.rgb[0] = Vec3::ONE;
+        b.rgb[4] = Vec3::ONE;
+        let mut out = Vec::new();
+        b.resolve(2, &mut out);
+        assert_eq!(out.len(), 6);
+        assert_eq!(out[0], color::encode(0.5));
+        assert_eq!(out[3..], [0, 0, 0]);
+    }
+}
