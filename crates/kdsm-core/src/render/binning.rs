@@ -127,37 +127,36 @@ pub(crate) fn capsule_x_span(a: [f32; 2], b: [f32; 2], r: f32, y_lo: f32, y_hi: 
     Some((x0.min(x1) - r, x0.max(x1) + r))
 }
 
-/// One chunk's bins: CSR over tiles of primitive indices.
-#[derive(Debug, Default)]
-struct ChunkBins {
-    /// `tile count + 1` offsets into `ids`; empty when the chunk binned nothing.
+/// One chunk's bins: CSR over tiles of primitive records.
+#[derive(Debug)]
+struct ChunkBins<T> {
+    /// `tile count + 1` offsets into `items`; empty when the chunk binned nothing.
     starts: Vec<u32>,
-    ids: Vec<u32>,
+    items: Vec<T>,
 }
 
-/// Primitives binned to tiles, in input order within each tile.
-#[derive(Debug, Default)]
-pub(crate) struct Bins {
-    chunks: Vec<ChunkBins>,
+/// Primitive records binned to tiles, in input order within each tile.
+#[derive(Debug)]
+pub(crate) struct Bins<T> {
+    chunks: Vec<ChunkBins<T>>,
 }
 
-impl Bins {
-    /// Bins primitives `0..n`. `cover(i, out)` pushes `(tile, i)` for every tile that
-    /// primitive `i` may touch (any order, no duplicates per tile needed but allowed).
+impl<T: Copy + Send + Sync> Bins<T> {
+    /// Bins primitives `0..n` in chunks of [`BIN_CHUNK`]. `cover(range, out)` pushes
+    /// `(tile, record)` for every tile that each primitive of `range` may touch, primitives
+    /// in order (tiles in any order; one push per tile and primitive).
     pub fn build<F>(grid: &TileGrid, n: usize, cover: F) -> Self
     where
-        F: Fn(usize, &mut Vec<(u32, u32)>) + Sync,
+        F: Fn(std::ops::Range<usize>, &mut Vec<(u32, T)>) + Sync,
     {
         let tiles = grid.count();
         let chunks = (0..n.div_ceil(BIN_CHUNK))
             .into_par_iter()
             .map(|c| {
                 let mut pairs = Vec::new();
-                for i in c * BIN_CHUNK..((c + 1) * BIN_CHUNK).min(n) {
-                    cover(i, &mut pairs);
-                }
+                cover(c * BIN_CHUNK..((c + 1) * BIN_CHUNK).min(n), &mut pairs);
                 if pairs.is_empty() {
-                    return ChunkBins::default();
+                    return ChunkBins { starts: Vec::new(), items: Vec::new() };
                 }
                 // Counting sort by tile keeps primitive order inside each tile.
                 let mut starts = vec![0u32; tiles + 1];
@@ -168,29 +167,31 @@ impl Bins {
                     starts[k + 1] += starts[k];
                 }
                 let mut fill = starts.clone();
-                let mut ids = vec![0u32; pairs.len()];
-                for &(t, i) in &pairs {
-                    ids[fill[t as usize] as usize] = i;
+                // Placeholder fill; every slot is overwritten since `fill` walks each
+                // tile's range from its start to the next tile's start.
+                let mut items = vec![pairs[0].1; pairs.len()];
+                for (t, item) in pairs {
+                    items[fill[t as usize] as usize] = item;
                     fill[t as usize] += 1;
                 }
-                ChunkBins { starts, ids }
+                ChunkBins { starts, items }
             })
             .collect();
         Self { chunks }
     }
 
-    /// Primitive indices binned to tile `t`, in input order.
-    pub fn tile(&self, t: usize) -> impl Iterator<Item = u32> + '_ {
+    /// Records binned to tile `t`, in input order.
+    pub fn tile(&self, t: usize) -> impl Iterator<Item = &T> + '_ {
         self.chunks
             .iter()
-            .filter(|c| !c.ids.is_empty())
-            .flat_map(move |c| c.ids[c.starts[t] as usize..c.starts[t + 1] as usize].iter().copied())
+            .filter(|c| !c.items.is_empty())
+            .flat_map(move |c| c.items[c.starts[t] as usize..c.starts[t + 1] as usize].iter())
     }
 
-    /// Total number of (tile, primitive) entries.
+    /// Total number of (tile, record) entries.
     #[cfg(test)]
     pub fn len(&self) -> usize {
-        self.chunks.iter().map(|c| c.ids.len()).sum()
+        self.chunks.iter().map(|c| c.items.len()).sum()
     }
 }
 
@@ -240,14 +241,16 @@ mod tests {
         let g = TileGrid::new(64, 32, 1); // 2 x 1 tiles
         let n = BIN_CHUNK * 2 + 5;
         // Even primitives in tile 0, odd ones in both tiles.
-        let bins = Bins::build(&g, n, |i, out| {
-            out.push((0, i as u32));
-            if i % 2 == 1 {
-                out.push((1, i as u32));
+        let bins = Bins::build(&g, n, |range, out| {
+            for i in range {
+                out.push((0, i as u32));
+                if i % 2 == 1 {
+                    out.push((1, i as u32));
+                }
             }
         });
-        let t0: Vec<u32> = bins.tile(0).collect();
-        let t1: Vec<u32> = bins.tile(1).collect();
+        let t0: Vec<u32> = bins.tile(0).copied().collect();
+        let t1: Vec<u32> = bins.tile(1).copied().collect();
         assert_eq!(t0, (0..n as u32).collect::<Vec<_>>());
         assert_eq!(t1, (0..n as u32).filter(|i| i % 2 == 1).collect::<Vec<_>>());
         assert_eq!(bins.len(), n + n / 2);

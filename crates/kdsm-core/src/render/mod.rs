@@ -1,7 +1,7 @@
 //! Software preview renderer: a body mesh and its hair strands to an RGB8 image.
 //!
 //! Pipeline, each stage parallel with rayon and deterministic (same bytes for any thread
-//! count): project and shade hair particles ([`hair_prep`]) and body triangles
+//! count): project and shade hair segments ([`hair_prep`]) and body triangles
 //! ([`body_prep`]); bin both to 32x32-pixel screen tiles ([`binning`]); rasterise every tile
 //! independently at `supersample`x resolution with a z-buffer and box-filter it down
 //! ([`raster`]). Hair is drawn as capsules along consecutive particles of each strand,
@@ -25,7 +25,6 @@ pub use camera::Camera;
 pub use options::RenderOptions;
 
 use binning::{Bins, TileGrid};
-use hair_prep::SEGMENT_FLAG;
 use raster::{HairWidth, TileBuffer};
 use shading::Shading;
 
@@ -61,29 +60,23 @@ pub fn render(
     let shading = Shading::new(options);
     let grid = TileGrid::new(camera.width, camera.height, ss);
 
-    let hair = hair_prep::prepare(&view, &shading, hair_points, strand_offsets);
+    let strands = hair_prep::Strands::new(hair_points, strand_offsets);
     let tris = body_prep::prepare(&view, body_vertices, body_triangles);
     let hair_width = hair_width(options, &view, &grid, ss);
 
-    let tri_bins = Bins::build(&grid, tris.len(), |k, out| {
-        let t = &tris[k];
-        let lo = [t.xy[0][0].min(t.xy[1][0]).min(t.xy[2][0]), t.xy[0][1].min(t.xy[1][1]).min(t.xy[2][1])];
-        let hi = [t.xy[0][0].max(t.xy[1][0]).max(t.xy[2][0]), t.xy[0][1].max(t.xy[1][1]).max(t.xy[2][1])];
-        grid.cover_box(lo, hi, |tile| out.push((tile, k as u32)));
-    });
-    let verts = &hair.vertices;
-    let seg_bins = Bins::build(&grid, verts.len(), |i, out| {
-        let a = &verts[i];
-        if a.rgb_flags & SEGMENT_FLAG != 0 {
-            let b = &verts[i + 1];
-            let r = hair_width.radius(a, b);
-            grid.cover_capsule([a.x, a.y], [b.x, b.y], r, |tile| out.push((tile, i as u32)));
+    let tri_bins = Bins::build(&grid, tris.len(), |range, out| {
+        for k in range {
+            let t = &tris[k];
+            let lo = [t.xy[0][0].min(t.xy[1][0]).min(t.xy[2][0]), t.xy[0][1].min(t.xy[1][1]).min(t.xy[2][1])];
+            let hi = [t.xy[0][0].max(t.xy[1][0]).max(t.xy[2][0]), t.xy[0][1].max(t.xy[1][1]).max(t.xy[2][1])];
+            grid.cover_box(lo, hi, |tile| out.push((tile, k as u32)));
         }
     });
-    let clip_bins = Bins::build(&grid, hair.clipped.len(), |k, out| {
-        let [a, b] = &hair.clipped[k];
-        let r = hair_width.radius(a, b);
-        grid.cover_capsule([a.x, a.y], [b.x, b.y], r, |tile| out.push((tile, k as u32)));
+    // Hair is projected, shaded and binned in one pass per chunk of particles.
+    let seg_bins = Bins::build(&grid, strands.num_points(), |range, out| {
+        strands.segments(&view, &shading, range, |s| {
+            grid.cover_capsule(s.a, s.b, hair_width.radius(s.inv_z), |tile| out.push((tile, s)));
+        });
     });
 
     let (bg_top, bg_bottom) = background(options);
@@ -91,16 +84,11 @@ pub fn render(
         .into_par_iter()
         .map_init(TileBuffer::default, |buf, t| {
             buf.reset(&grid, t, bg_top, bg_bottom);
-            for k in tri_bins.tile(t) {
+            for &k in tri_bins.tile(t) {
                 buf.draw_triangle(&tris[k as usize], &shading);
             }
-            for i in seg_bins.tile(t) {
-                let (a, b) = (&verts[i as usize], &verts[i as usize + 1]);
-                buf.draw_segment(a, b, hair_width.radius(a, b));
-            }
-            for k in clip_bins.tile(t) {
-                let [a, b] = &hair.clipped[k as usize];
-                buf.draw_segment(a, b, hair_width.radius(a, b));
+            for s in seg_bins.tile(t) {
+                buf.draw_segment(s, hair_width.radius(s.inv_z));
             }
             let mut out = Vec::new();
             buf.resolve(ss, &mut out);

@@ -6,10 +6,10 @@
 //! tie the primitive drawn first (lower input index, triangles before hair) stays.
 use glam::Vec3;
 
-use super::binning::{capsule_x_span, TileGrid};
+use super::binning::TileGrid;
 use super::body_prep::RasterTri;
 use super::color;
-use super::hair_prep::HairVertex;
+use super::hair_prep::HairSegment;
 use super::shading::Shading;
 
 /// On-screen hair radius rule for a frame.
@@ -25,10 +25,11 @@ pub(crate) struct HairWidth {
 }
 
 impl HairWidth {
-    /// Radius (samples) of the segment between two vertices: the wider projected end.
+    /// Radius (samples) of a segment with end inverse depths `inv_z` (1/m): the wider
+    /// projected end.
     #[inline]
-    pub fn radius(&self, a: &HairVertex, b: &HairVertex) -> f32 {
-        (self.world_radius_focal * a.inv_z.max(b.inv_z)).clamp(self.min_radius, self.max_radius)
+    pub fn radius(&self, inv_z: [f32; 2]) -> f32 {
+        (self.world_radius_focal * inv_z[0].max(inv_z[1])).clamp(self.min_radius, self.max_radius)
     }
 }
 
@@ -66,52 +67,67 @@ impl TileBuffer {
         }
     }
 
-    /// Inclusive range of sample indices (local to the tile, length `n`) whose centres lie in
-    /// `[lo, hi]`, with `origin` the tile's first sample coordinate.
+    /// Inclusive range of sample indices `0..n` whose local coordinates lie in `[lo, hi]`
+    /// (sample `i` sits at local coordinate `i`), or `None` if empty.
     #[inline]
-    fn sample_range(lo: f32, hi: f32, origin: u32, n: usize) -> Option<(usize, usize)> {
-        let first = (lo - origin as f32 - 0.5).ceil().max(0.0);
-        let last = (hi - origin as f32 - 0.5).floor().min(n as f32 - 1.0);
+    fn sample_range(lo: f32, hi: f32, n: usize) -> Option<(usize, usize)> {
         // Comparisons are false for NaN, so garbage ranges are rejected too.
-        (first <= last).then(|| (first as usize, last as usize))
+        if !(lo <= hi) {
+            return None;
+        }
+        let first = ceil_i32(lo).max(0);
+        let last = floor_i32(hi).min(n as i32 - 1);
+        (first <= last).then_some((first as usize, last as usize))
     }
 
-    /// Draws the hair capsule between `a` and `b` (radius `r`, samples), colour and depth
+    /// Draws the hair capsule of segment `s` (radius `r`, samples), colour and depth
     /// interpolated at the nearest point of the centre line.
-    pub fn draw_segment(&mut self, a: &HairVertex, b: &HairVertex, r: f32) {
-        let (pa, pb) = ([a.x, a.y], [b.x, b.y]);
-        let (dx, dy) = (b.x - a.x, b.y - a.y);
+    pub fn draw_segment(&mut self, s: &HairSegment, r: f32) {
+        let (w, h) = (self.w(), self.h());
+        // Local frame: sample (i, j) of the tile sits at (i, j).
+        let ax = s.a[0] - self.rect[0] as f32 - 0.5;
+        let ay = s.a[1] - self.rect[1] as f32 - 0.5;
+        let (dx, dy) = (s.b[0] - s.a[0], s.b[1] - s.a[1]);
+        let Some((j0, j1)) = Self::sample_range(ay.min(ay + dy) - r, ay.max(ay + dy) + r, h) else {
+            return;
+        };
         let len2 = dx * dx + dy * dy;
         // A segment seen end-on projects to a dot; any t then gives the same point.
         let inv_len2 = if len2 > 1e-12 { 1.0 / len2 } else { 0.0 };
-        let (ca, cb) = (Vec3::from(color::unpack(a.rgb_flags)), Vec3::from(color::unpack(b.rgb_flags)));
-        let dz = b.inv_z - a.inv_z;
+        let flat = dy.abs() < 1e-12;
+        let inv_dy = if flat { 0.0 } else { 1.0 / dy };
+        let (ca, cb) = (Vec3::from(color::unpack(s.rgb[0])), Vec3::from(color::unpack(s.rgb[1])));
+        let z0 = s.inv_z[0];
+        let dz = s.inv_z[1] - z0;
         let r2 = r * r;
-        let (w, h) = (self.w(), self.h());
-        let (ox, oy) = (self.rect[0], self.rect[1]);
-        let Some((j0, j1)) = Self::sample_range(a.y.min(b.y) - r, a.y.max(b.y) + r, oy, h) else {
-            return;
-        };
         for j in j0..=j1 {
-            let yc = oy as f32 + j as f32 + 0.5;
-            let Some((xlo, xhi)) = capsule_x_span(pa, pb, r, yc, yc) else { continue };
-            let Some((i0, i1)) = Self::sample_range(xlo, xhi, ox, w) else { continue };
-            let ey = yc - a.y;
+            let ey = j as f32 - ay;
+            // Part of the centre line within r of this row (see `capsule_x_span`), then
+            // its horizontal extent widened by r.
+            let (t0, t1) = if flat {
+                (0.0, 1.0)
+            } else {
+                let (u, v) = ((ey - r) * inv_dy, (ey + r) * inv_dy);
+                (u.min(v).max(0.0), u.max(v).min(1.0))
+            };
+            let (xa, xb) = (ax + t0 * dx, ax + t1 * dx);
+            let Some((i0, i1)) = Self::sample_range(xa.min(xb) - r, xa.max(xb) + r, w) else {
+                continue;
+            };
             let row = j * w;
-            for i in i0..=i1 {
-                let xc = ox as f32 + i as f32 + 0.5;
-                let ex = xc - a.x;
-                let t = ((ex * dx + ey * dy) * inv_len2).clamp(0.0, 1.0);
+            let ey_dy = ey * dy;
+            let depth = &mut self.inv_z[row + i0..=row + i1];
+            let rgb = &mut self.rgb[row + i0..=row + i1];
+            for (n, (d, c)) in depth.iter_mut().zip(rgb.iter_mut()).enumerate() {
+                let ex = (i0 + n) as f32 - ax;
+                let t = ((ex * dx + ey_dy) * inv_len2).clamp(0.0, 1.0);
                 let (qx, qy) = (ex - t * dx, ey - t * dy);
-                if qx * qx + qy * qy > r2 {
-                    continue;
-                }
-                let iz = a.inv_z + t * dz;
-                let k = row + i;
-                if iz > self.inv_z[k] {
-                    self.inv_z[k] = iz;
-                    self.rgb[k] = ca.lerp(cb, t);
-                }
+                let iz = z0 + t * dz;
+                // Branch-free select: coverage of a thin line is a coin flip per sample,
+                // and mispredicted branches cost more than the arithmetic here.
+                let win = (qx * qx + qy * qy <= r2) & (iz > *d);
+                *d = if win { iz } else { *d };
+                *c = if win { ca.lerp(cb, t) } else { *c };
             }
         }
     }
@@ -138,9 +154,10 @@ impl TileBuffer {
         let hi = [tri.xy[0][0].max(tri.xy[1][0]).max(tri.xy[2][0]), tri.xy[0][1].max(tri.xy[1][1]).max(tri.xy[2][1])];
         let (w, h) = (self.w(), self.h());
         let (ox, oy) = (self.rect[0], self.rect[1]);
-        let (Some((i0, i1)), Some((j0, j1))) =
-            (Self::sample_range(lo[0], hi[0], ox, w), Self::sample_range(lo[1], hi[1], oy, h))
-        else {
+        let (Some((i0, i1)), Some((j0, j1))) = (
+            Self::sample_range(lo[0] - ox as f32 - 0.5, hi[0] - ox as f32 - 0.5, w),
+            Self::sample_range(lo[1] - oy as f32 - 0.5, hi[1] - oy as f32 - 0.5, h),
+        ) else {
             return;
         };
         let iz = tri.inv_z;
@@ -192,6 +209,21 @@ impl TileBuffer {
     }
 }
 
+/// `floor(v)` as i32, saturating; cheaper than `f32::floor` on baseline x86-64, which
+/// has no rounding instruction. `v` must not be NaN.
+#[inline]
+fn floor_i32(v: f32) -> i32 {
+    let i = v as i32;
+    if (i as f32) > v { i.saturating_sub(1) } else { i }
+}
+
+/// `ceil(v)` as i32, saturating; see [`floor_i32`].
+#[inline]
+fn ceil_i32(v: f32) -> i32 {
+    let i = v as i32;
+    if (i as f32) < v { i.saturating_add(1) } else { i }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -204,8 +236,9 @@ mod tests {
         (b, grid)
     }
 
-    fn vert(x: f32, y: f32, inv_z: f32, rgb: [f32; 3]) -> HairVertex {
-        HairVertex { x, y, inv_z, rgb_flags: color::pack(rgb) }
+    /// Segment of constant depth and colour.
+    fn seg(a: [f32; 2], b: [f32; 2], inv_z: f32, rgb: [f32; 3]) -> HairSegment {
+        HairSegment { a, b, inv_z: [inv_z; 2], rgb: [color::pack(rgb); 2] }
     }
 
     fn covered(b: &TileBuffer) -> Vec<(usize, usize)> {
@@ -214,9 +247,17 @@ mod tests {
     }
 
     #[test]
+    fn fast_rounding_matches_std() {
+        for v in [-3.5f32, -3.0, -0.2, 0.0, 0.2, 2.0, 2.7, 1e20, -1e20, 1e9] {
+            assert_eq!(floor_i32(v), v.floor() as i32, "{v}");
+            assert_eq!(ceil_i32(v), v.ceil() as i32, "{v}");
+        }
+    }
+
+    #[test]
     fn segment_covers_samples_within_radius() {
         let (mut b, _) = buffer(32);
-        b.draw_segment(&vert(4.0, 10.0, 1.0, [1.0; 3]), &vert(20.0, 10.0, 1.0, [1.0; 3]), 1.0);
+        b.draw_segment(&seg([4.0, 10.0], [20.0, 10.0], 1.0, [1.0; 3]), 1.0);
         let c = covered(&b);
         // Rows 9 and 10 (centres 9.5, 10.5), columns whose centres are within [3, 21].
         assert_eq!(c.len(), 2 * 18);
@@ -227,11 +268,11 @@ mod tests {
     fn nearer_segment_wins_regardless_of_order() {
         for order in [false, true] {
             let (mut b, _) = buffer(16);
-            let near = (vert(0.0, 8.0, 2.0, [1.0, 0.0, 0.0]), vert(16.0, 8.0, 2.0, [1.0, 0.0, 0.0]));
-            let far = (vert(8.0, 0.0, 1.0, [0.0, 1.0, 0.0]), vert(8.0, 16.0, 1.0, [0.0, 1.0, 0.0]));
+            let near = seg([0.0, 8.0], [16.0, 8.0], 2.0, [1.0, 0.0, 0.0]);
+            let far = seg([8.0, 0.0], [8.0, 16.0], 1.0, [0.0, 1.0, 0.0]);
             let (first, second) = if order { (near, far) } else { (far, near) };
-            b.draw_segment(&first.0, &first.1, 1.0);
-            b.draw_segment(&second.0, &second.1, 1.0);
+            b.draw_segment(&first, 1.0);
+            b.draw_segment(&second, 1.0);
             let k = 8 * 16 + 8; // crossing sample
             assert_eq!(b.rgb[k], Vec3::new(1.0, 0.0, 0.0));
             assert_eq!(b.inv_z[k], 2.0);

@@ -233,15 +233,19 @@ fn bench_render_segments_720p() {
     for &segments in &[2_000_000usize, 20_000_000] {
         let per = 9; // 8 segments per strand
         let (pts, offs) = fur_ball(segments / (per - 1), per, 0.3, 0.15, 11);
-        let t0 = std::time::Instant::now();
-        let img = render(&cam, &bv, &bt, &pts, &offs, &o);
-        let dt = t0.elapsed();
+        // Best of three: the machine may be shared.
+        let mut best = f64::INFINITY;
+        let mut img = Vec::new();
+        for _ in 0..3 {
+            let t0 = std::time::Instant::now();
+            img = render(&cam, &bv, &bt, &pts, &offs, &o);
+            best = best.min(t0.elapsed().as_secs_f64());
+        }
         println!(
-            "render: {segments} segments + {} triangles at 1280x720, ss {}, {} threads: {:.3} s",
+            "render: {segments} segments + {} triangles at 1280x720, ss {}, {} threads: {best:.3} s",
             bt.len(),
             o.supersample,
             rayon::current_num_threads(),
-            dt.as_secs_f64()
         );
         assert_eq!(img.len(), 1280 * 720 * 3);
     }
