@@ -1,7 +1,132 @@
-//! Bindings: render.
+//! Bindings: render (software preview renderer, `kdsm_core::render`).
+use std::borrow::Cow;
+
+use kdsm_core::render::{self, Camera, RenderOptions};
+use numpy::ndarray::Array3;
+use numpy::prelude::*;
+use numpy::{PyArray3, PyReadonlyArrayDyn};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::PyDict;
 
 /// Adds this file's functions to the module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(frame_camera, m)?)?;
+    m.add_function(wrap_pyfunction!(render_preview, m)?)?;
     Ok(())
+}
+
+/// Camera dict keys, as returned by `frame_camera` and accepted by `render_preview`.
+fn camera_to_dict<'py>(py: Python<'py>, cam: &Camera) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("eye", cam.eye)?;
+    d.set_item("target", cam.target)?;
+    d.set_item("up", cam.up)?;
+    d.set_item("fov_y_deg", cam.fov_y_deg)?;
+    d.set_item("width", cam.width)?;
+    d.set_item("height", cam.height)?;
+    Ok(d)
+}
+
+fn camera_from_dict(d: &Bound<'_, PyDict>) -> PyResult<Camera> {
+    fn get<'py, T: for<'a> FromPyObject<'a, 'py>>(d: &Bound<'py, PyDict>, key: &str, what: &str) -> PyResult<T> {
+        let v = d
+            .get_item(key)?
+            .ok_or_else(|| PyValueError::new_err(format!("camera is missing key '{key}' ({what})")))?;
+        v.extract::<T>()
+            .map_err(|_| PyValueError::new_err(format!("camera['{key}'] must be {what}")))
+    }
+    let cam = Camera {
+        eye: get(d, "eye", "3 floats, metres")?,
+        target: get(d, "target", "3 floats, metres")?,
+        up: get(d, "up", "3 floats")?,
+        fov_y_deg: get(d, "fov_y_deg", "a float, degrees")?,
+        width: get(d, "width", "a positive int, pixels")?,
+        height: get(d, "height", "a positive int, pixels")?,
+    };
+    check_size(cam.width, cam.height)?;
+    Ok(cam)
+}
+
+fn check_size(width: u32, height: u32) -> PyResult<()> {
+    if width == 0 || height == 0 {
+        return Err(PyValueError::new_err(format!("image size must be positive, got {width}x{height}")));
+    }
+    Ok(())
+}
+
+/// The array's data as a contiguous slice, copied only if the array is not C-contiguous.
+/// Checks the shape: `cols` is the required last dimension (`None` for 1-D arrays).
+fn rows<'a, T: numpy::Element + Copy>(
+    a: &'a PyReadonlyArrayDyn<'_, T>,
+    name: &str,
+    cols: Option<usize>,
+    expected: &str,
+) -> PyResult<Cow<'a, [T]>> {
+    let shape = a.shape();
+    let ok = match cols {
+        Some(c) => shape.len() == 2 && shape[1] == c,
+        None => shape.len() == 1,
+    };
+    if !ok {
+        return Err(PyValueError::new_err(format!("{name} must have shape {expected}, got {shape:?}")));
+    }
+    Ok(match a.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
+    })
+}
+
+/// Camera framing an axis-aligned box from a 3/4 view slightly above (Y up).
+///
+/// `bounds_min`, `bounds_max`: box corners, 3 floats each (m); pass the union over a whole
+/// shot so the camera stays fixed. `width`, `height`: image size (pixels).
+/// Returns `dict(eye, target, up, fov_y_deg, width, height)`; `eye`, `target`, `up` are
+/// 3-tuples (m), `fov_y_deg` the full vertical field of view (degrees).
+#[pyfunction]
+#[pyo3(signature = (bounds_min, bounds_max, width, height))]
+fn frame_camera<'py>(
+    py: Python<'py>,
+    bounds_min: [f32; 3],
+    bounds_max: [f32; 3],
+    width: u32,
+    height: u32,
+) -> PyResult<Bound<'py, PyDict>> {
+    check_size(width, height)?;
+    camera_to_dict(py, &Camera::framing(bounds_min, bounds_max, width, height))
+}
+
+/// Renders one preview frame; the GIL is released while rendering.
+///
+/// `camera`: dict as from `frame_camera`. `body_vertices`: (N, 3) float32 (m).
+/// `body_triangles`: (M, 3) uint32 vertex indices. `hair_points`: (P, 3) float32 (m).
+/// `strand_offsets`: (S+1,) uint32 CSR offsets into `hair_points`, root first.
+/// `supersample`: samples per pixel axis, 1..=8.
+/// Returns an (H, W, 3) uint8 sRGB image, top row first.
+#[pyfunction]
+#[pyo3(signature = (camera, body_vertices, body_triangles, hair_points, strand_offsets, supersample = 2))]
+fn render_preview<'py>(
+    py: Python<'py>,
+    camera: &Bound<'py, PyDict>,
+    body_vertices: PyReadonlyArrayDyn<'py, f32>,
+    body_triangles: PyReadonlyArrayDyn<'py, u32>,
+    hair_points: PyReadonlyArrayDyn<'py, f32>,
+    strand_offsets: PyReadonlyArrayDyn<'py, u32>,
+    supersample: u32,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let cam = camera_from_dict(camera)?;
+    if !(1..=8).contains(&supersample) {
+        return Err(PyValueError::new_err(format!("supersample must be in 1..=8, got {supersample}")));
+    }
+    let bv = rows(&body_vertices, "body_vertices", Some(3), "(N, 3)")?;
+    let bt = rows(&body_triangles, "body_triangles", Some(3), "(M, 3)")?;
+    let hp = rows(&hair_points, "hair_points", Some(3), "(P, 3)")?;
+    let so = rows(&strand_offsets, "strand_offsets", None, "(S+1,)")?;
+    let options = RenderOptions::default().with_supersample(supersample);
+    let (bv3, bt3, hp3, so) = (bv.as_chunks::<3>().0, bt.as_chunks::<3>().0, hp.as_chunks::<3>().0, &*so);
+    let pixels = py.detach(|| render::render(&cam, bv3, bt3, hp3, so, &options));
+    let shape = (cam.height as usize, cam.width as usize, 3);
+    let image = Array3::from_shape_vec(shape, pixels)
+        .map_err(|e| PyValueError::new_err(format!("internal: image shape mismatch: {e}")))?;
+    Ok(image.into_pyarray(py))
 }

@@ -1,0 +1,164 @@
+"""Tests of kdsm.preview: framing, rendering (coverage, depth, determinism), PNG and MP4 output."""
+import os
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+from PIL import Image
+
+from kdsm import preview
+
+W, H = 160, 96
+
+
+def front_camera(width=W, height=H):
+    """Camera at z = 5 m looking at the origin down -Z, Y up, 40 degree vertical fov."""
+    return dict(eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0), fov_y_deg=40.0,
+                width=width, height=height)
+
+
+def render(cam, bv=None, bt=None, hp=None, so=None, supersample=2):
+    return preview.render_frame(cam, bv, bt, hp, so, supersample=supersample)
+
+
+def differs(a, b):
+    """(H, W) mask of pixels that differ between two images."""
+    return np.any(a != b, axis=2)
+
+
+def fur_ball(strands=20000, per=8, radius=0.3, length=0.12, seed=0):
+    """Sphere mesh plus random radial strands (gravity-bent), as numpy arrays."""
+    rng = np.random.default_rng(seed)
+    n = rng.normal(size=(strands, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    d = n + 0.25 * rng.normal(size=(strands, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    steps = np.arange(per)[None, :, None] * (length / (per - 1))
+    sag = -0.5 * np.array([0.0, 1.0, 0.0]) * (steps / length) ** 2 * length
+    pts = n[:, None, :] * radius + d[:, None, :] * steps + sag
+    offsets = np.arange(strands + 1, dtype=np.uint32) * per
+    th, ph = np.meshgrid(np.linspace(0, np.pi, 25), np.linspace(0, 2 * np.pi, 49, endpoint=False), indexing="ij")
+    verts = radius * np.stack([np.sin(th) * np.cos(ph), np.cos(th), np.sin(th) * np.sin(ph)], -1).reshape(-1, 3)
+    tris = []
+    for r in range(24):
+        for s in range(49):
+            a, b = r * 49 + s, r * 49 + (s + 1) % 49
+            tris += [(a, b, a + 49), (b, b + 49, a + 49)]
+    return verts.astype(np.float32), np.array(tris, np.uint32), pts.reshape(-1, 3).astype(np.float32), offsets
+
+
+def test_frame_camera_returns_a_usable_dict():
+    cam = preview.frame_camera([-0.3, 0.0, -0.2], [0.3, 1.8, 0.2])
+    assert set(cam) == {"eye", "target", "up", "fov_y_deg", "width", "height"}
+    assert (cam["width"], cam["height"]) == (1280, 720)
+    assert cam["eye"][1] > 0.9 and cam["eye"][2] > 0  # above the centre, in front
+    np.testing.assert_allclose(cam["target"], [0.0, 0.9, 0.0], atol=1e-6)
+    img = preview.render_frame(cam, None, None, None, None)
+    assert img.shape == (720, 1280, 3) and img.dtype == np.uint8
+
+
+def test_straight_hair_is_drawn_along_its_projection_only():
+    cam = front_camera()
+    bg = render(cam)
+    # Horizontal hair through the image centre: projects onto the row y = H/2.
+    hp = np.stack([np.linspace(-1.0, 1.0, 9), np.zeros(9), np.zeros(9)], 1)
+    img = render(cam, hp=hp, so=[0, 9])
+    mask = differs(img, bg)
+    f = (H / 2) / np.tan(np.radians(20.0))  # focal length, pixels
+    x0, x1 = W / 2 - f * 1.0 / 5.0, W / 2 + f * 1.0 / 5.0
+    ys, xs = np.nonzero(mask)
+    assert len(xs) > 0
+    assert np.all(np.abs(ys + 0.5 - H / 2) <= 1.5), "stray pixels off the hair's row"
+    assert xs.min() >= int(x0) - 2 and xs.max() <= int(x1) + 1
+    cols = np.arange(int(x0) + 2, int(x1) - 1)
+    assert mask[H // 2 - 1: H // 2 + 1, cols].any(axis=0).all(), "gaps along the hair"
+
+
+def test_body_triangle_occludes_hair_by_depth():
+    # Odd height: the 1 px hair through y = H/2 exactly fills the middle pixel row.
+    cam = front_camera(W, 97)
+    hp = np.array([[-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    so = [0, 2]
+    tri = [[0, 1, 2]]
+
+    def body(z):
+        return np.array([[-0.2, -0.2, z], [0.2, -0.2, z], [0.0, 0.3, z]])
+
+    hair_only = render(cam, hp=hp, so=so)
+    front_body = render(cam, body(0.5), tri)
+    front = render(cam, body(0.5), tri, hp, so)
+    back = render(cam, body(-0.5), tri, hp, so)
+    # Pixels on the hair's row around the triangle's centre column.
+    rows, col = 48, slice(W // 2 - 2, W // 2 + 3)
+    np.testing.assert_array_equal(front[rows, col], front_body[rows, col])  # hidden
+    np.testing.assert_array_equal(back[rows, col], hair_only[rows, col])  # visible
+    assert not np.array_equal(back[rows, col], front_body[rows, col])
+
+
+def test_render_is_deterministic():
+    bv, bt, hp, so = fur_ball(strands=5000)
+    cam = preview.frame_camera([-0.45] * 3, [0.45] * 3, 320, 180)
+    a = preview.render_frame(cam, bv, bt, hp, so)
+    b = preview.render_frame(cam, bv, bt, hp, so)
+    assert np.array_equal(a, b)
+    assert differs(a, preview.render_frame(cam, None, None, None, None)).mean() > 0.1
+
+
+def test_shape_errors_name_the_argument():
+    cam = front_camera()
+    with pytest.raises(ValueError, match=r"hair_points.*\(P, 3\)"):
+        preview.render_frame(cam, None, None, np.zeros((4, 2)), [0, 4])
+    with pytest.raises(ValueError, match=r"body_triangles.*\(M, 3\)"):
+        preview.render_frame(cam, np.zeros((3, 3)), np.zeros((1, 4)), None, None)
+    with pytest.raises(ValueError, match=r"strand_offsets.*\(S\+1,\)"):
+        preview.render_frame(cam, None, None, np.zeros((4, 3)), np.zeros((2, 2)))
+    with pytest.raises(ValueError, match="camera"):
+        preview.render_frame({"eye": (0, 0, 1)}, None, None, None, None)
+
+
+def test_degenerate_input_does_not_crash():
+    cam = front_camera()
+    bg = render(cam)
+    hp = np.array([[np.nan, 0, 0], [0, 0, 0], [0, 0, 0], [np.inf, 1, 0]], np.float32)
+    img = render(cam, hp, [[0, 1, 2], [1, 2, 3], [0, 9, 1]], hp, [0, 4])
+    np.testing.assert_array_equal(img, bg)
+    # A hair from behind the camera into the scene is clipped, not dropped or garbled.
+    img = render(cam, hp=[[0, -0.5, 9.0], [0, 0, 0]], so=[0, 2])
+    assert differs(img, bg).any()
+
+
+def test_png_round_trips(tmp_path):
+    img = np.random.default_rng(1).integers(0, 256, size=(30, 40, 3), dtype=np.uint8)
+    path = tmp_path / "preview_0001.png"
+    preview.write_png(path, img)
+    with Image.open(path) as im:
+        assert im.mode == "RGB"
+        np.testing.assert_array_equal(np.asarray(im), img)
+    assert os.listdir(tmp_path) == ["preview_0001.png"]  # no temp file left behind
+
+
+def test_mp4_has_the_right_size_and_frame_count(tmp_path):
+    cam = front_camera(128, 96)
+    bv, bt, hp, so = fur_ball(strands=2000)
+    path = tmp_path / "preview.mp4"
+    with preview.Mp4Writer(path, fps=24, width=128, height=96) as mp4:
+        for k in range(5):
+            mp4.append(preview.render_frame(cam, bv, bt, hp + np.float32(0.02 * k), so))
+    assert os.listdir(tmp_path) == ["preview.mp4"]
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (128, 96)
+    frames = [np.frombuffer(f, np.uint8) for f in reader]
+    assert len(frames) == 5
+    assert all(f.size == 128 * 96 * 3 for f in frames)
+
+
+def test_mp4_failure_leaves_no_file(tmp_path):
+    path = tmp_path / "broken.mp4"
+    with pytest.raises(RuntimeError):
+        with preview.Mp4Writer(path, fps=24, width=64, height=64) as mp4:
+            mp4.append(np.zeros((64, 64, 3), np.uint8))
+            raise RuntimeError("simulation failed")
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(ValueError):
+        preview.Mp4Writer(path, fps=24, width=63, height=64)
