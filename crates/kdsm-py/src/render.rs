@@ -29,10 +29,14 @@ fn camera_to_dict<'py>(py: Python<'py>, cam: &Camera) -> PyResult<Bound<'py, PyD
 }
 
 fn camera_from_dict(d: &Bound<'_, PyDict>) -> PyResult<Camera> {
-    fn get<'py, T: for<'a> FromPyObject<'a, 'py>>(d: &Bound<'py, PyDict>, key: &str, what: &str) -> PyResult<T> {
-        let v = d
-            .get_item(key)?
-            .ok_or_else(|| PyValueError::new_err(format!("camera is missing key '{key}' ({what})")))?;
+    fn get<'py, T: for<'a> FromPyObject<'a, 'py>>(
+        d: &Bound<'py, PyDict>,
+        key: &str,
+        what: &str,
+    ) -> PyResult<T> {
+        let v = d.get_item(key)?.ok_or_else(|| {
+            PyValueError::new_err(format!("camera is missing key '{key}' ({what})"))
+        })?;
         v.extract::<T>()
             .map_err(|_| PyValueError::new_err(format!("camera['{key}'] must be {what}")))
     }
@@ -50,7 +54,9 @@ fn camera_from_dict(d: &Bound<'_, PyDict>) -> PyResult<Camera> {
 
 fn check_size(width: u32, height: u32) -> PyResult<()> {
     if width == 0 || height == 0 {
-        return Err(PyValueError::new_err(format!("image size must be positive, got {width}x{height}")));
+        return Err(PyValueError::new_err(format!(
+            "image size must be positive, got {width}x{height}"
+        )));
     }
     Ok(())
 }
@@ -69,7 +75,9 @@ fn rows<'a, T: numpy::Element + Copy>(
         None => shape.len() == 1,
     };
     if !ok {
-        return Err(PyValueError::new_err(format!("{name} must have shape {expected}, got {shape:?}")));
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape {expected}, got {shape:?}"
+        )));
     }
     Ok(match a.as_slice() {
         Ok(s) => Cow::Borrowed(s),
@@ -116,14 +124,21 @@ fn render_preview<'py>(
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
     let cam = camera_from_dict(camera)?;
     if !(1..=8).contains(&supersample) {
-        return Err(PyValueError::new_err(format!("supersample must be in 1..=8, got {supersample}")));
+        return Err(PyValueError::new_err(format!(
+            "supersample must be in 1..=8, got {supersample}"
+        )));
     }
     let bv = rows(&body_vertices, "body_vertices", Some(3), "(N, 3)")?;
     let bt = rows(&body_triangles, "body_triangles", Some(3), "(M, 3)")?;
     let hp = rows(&hair_points, "hair_points", Some(3), "(P, 3)")?;
     let so = rows(&strand_offsets, "strand_offsets", None, "(S+1,)")?;
     let options = RenderOptions::default().with_supersample(supersample);
-    let (bv3, bt3, hp3, so) = (bv.as_chunks::<3>().0, bt.as_chunks::<3>().0, hp.as_chunks::<3>().0, &*so);
+    let (bv3, bt3, hp3, so) = (
+        bv.as_chunks::<3>().0,
+        bt.as_chunks::<3>().0,
+        hp.as_chunks::<3>().0,
+        &*so,
+    );
     let pixels = py.detach(|| render::render(&cam, bv3, bt3, hp3, so, &options));
     let shape = (cam.height as usize, cam.width as usize, 3);
     let image = Array3::from_shape_vec(shape, pixels)

@@ -47,7 +47,12 @@ impl TileGrid {
     pub fn rect(&self, t: usize) -> [u32; 4] {
         let (tx, ty) = (t as u32 % self.tiles_x, t as u32 / self.tiles_x);
         let (x0, y0) = (tx * self.size, ty * self.size);
-        [x0, y0, (x0 + self.size).min(self.width), (y0 + self.size).min(self.height)]
+        [
+            x0,
+            y0,
+            (x0 + self.size).min(self.width),
+            (y0 + self.size).min(self.height),
+        ]
     }
 
     /// Inclusive tile index range covering sample coordinates `[lo, hi]` along an axis
@@ -67,9 +72,12 @@ impl TileGrid {
     /// the segment crosses there, so long diagonal segments stay cheap.
     #[inline]
     pub fn cover_capsule(&self, a: [f32; 2], b: [f32; 2], r: f32, mut emit: impl FnMut(u32)) {
-        let Some((ty0, ty1)) =
-            self.tile_range(a[1].min(b[1]) - r, a[1].max(b[1]) + r, self.tiles_y, self.height)
-        else {
+        let Some((ty0, ty1)) = self.tile_range(
+            a[1].min(b[1]) - r,
+            a[1].max(b[1]) + r,
+            self.tiles_y,
+            self.height,
+        ) else {
             return;
         };
         let s = self.size as f32;
@@ -107,7 +115,14 @@ impl TileGrid {
 /// `r`) that lies in the horizontal band `y_lo <= y <= y_hi`, conservatively: the span of
 /// centre-line points within `r` of the band, widened by `r`. `None` if it misses the band.
 #[inline]
-pub(crate) fn capsule_x_span(a: [f32; 2], b: [f32; 2], r: f32, y_lo: f32, y_hi: f32) -> Option<(f32, f32)> {
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(a <= b)` also rejects NaN
+pub(crate) fn capsule_x_span(
+    a: [f32; 2],
+    b: [f32; 2],
+    r: f32,
+    y_lo: f32,
+    y_hi: f32,
+) -> Option<(f32, f32)> {
     let dy = b[1] - a[1];
     let (t0, t1) = if dy.abs() < 1e-12 {
         if a[1] < y_lo - r || a[1] > y_hi + r {
@@ -156,7 +171,10 @@ impl<T: Copy + Send + Sync> Bins<T> {
                 let mut pairs = Vec::new();
                 cover(c * BIN_CHUNK..((c + 1) * BIN_CHUNK).min(n), &mut pairs);
                 if pairs.is_empty() {
-                    return ChunkBins { starts: Vec::new(), items: Vec::new() };
+                    return ChunkBins {
+                        starts: Vec::new(),
+                        items: Vec::new(),
+                    };
                 }
                 // Counting sort by tile keeps primitive order inside each tile.
                 let mut starts = vec![0u32; tiles + 1];
@@ -230,8 +248,14 @@ mod tests {
     #[test]
     fn span_is_conservative() {
         // Horizontal segment in the band, and a steep one.
-        assert_eq!(capsule_x_span([0.0, 5.0], [10.0, 5.0], 1.0, 0.0, 10.0), Some((-1.0, 11.0)));
-        assert_eq!(capsule_x_span([0.0, 5.0], [10.0, 5.0], 1.0, 7.0, 10.0), None);
+        assert_eq!(
+            capsule_x_span([0.0, 5.0], [10.0, 5.0], 1.0, 0.0, 10.0),
+            Some((-1.0, 11.0))
+        );
+        assert_eq!(
+            capsule_x_span([0.0, 5.0], [10.0, 5.0], 1.0, 7.0, 10.0),
+            None
+        );
         let (lo, hi) = capsule_x_span([0.0, 0.0], [10.0, 100.0], 1.0, 50.0, 50.0).unwrap();
         assert!(lo <= 5.0 - 1.0 && hi >= 5.0 + 1.0 && hi - lo < 3.0);
     }

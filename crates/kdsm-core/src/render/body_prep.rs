@@ -21,7 +21,9 @@ pub(crate) struct RasterTri {
 pub(crate) fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<Vec3> {
     let mut acc = vec![Vec3::ZERO; vertices.len()];
     for tri in triangles {
-        let Some(p) = corners(vertices, tri) else { continue };
+        let Some(p) = corners(vertices, tri) else {
+            continue;
+        };
         let n = (p[1] - p[0]).cross(p[2] - p[0]);
         if n.is_finite() {
             for &k in tri {
@@ -34,14 +36,23 @@ pub(crate) fn vertex_normals(vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> V
 
 /// World positions of a triangle's corners, if its indices are in range and finite.
 fn corners(vertices: &[[f32; 3]], tri: &[u32; 3]) -> Option<[Vec3; 3]> {
-    let get = |k: u32| vertices.get(k as usize).map(|&p| Vec3::from(p)).filter(|p| p.is_finite());
+    let get = |k: u32| {
+        vertices
+            .get(k as usize)
+            .map(|&p| Vec3::from(p))
+            .filter(|p| p.is_finite())
+    };
     Some([get(tri[0])?, get(tri[1])?, get(tri[2])?])
 }
 
 /// Screen-space triangles of the body `vertices` (world, m) and `triangles` (indices), in
 /// input order. Out-of-range indices, non-finite or zero-area triangles and triangles
 /// wholly behind the near plane are dropped; a triangle crossing it becomes one or two.
-pub(crate) fn prepare(view: &View, vertices: &[[f32; 3]], triangles: &[[u32; 3]]) -> Vec<RasterTri> {
+pub(crate) fn prepare(
+    view: &View,
+    vertices: &[[f32; 3]],
+    triangles: &[[u32; 3]],
+) -> Vec<RasterTri> {
     let normals = vertex_normals(vertices, triangles);
     triangles
         .par_iter()
@@ -56,22 +67,39 @@ struct ClipVert {
     normal: Vec3,
 }
 
-fn setup(view: &View, vertices: &[[f32; 3]], normals: &[Vec3], tri: &[u32; 3]) -> [Option<RasterTri>; 2] {
-    let Some(p) = corners(vertices, tri) else { return [None, None] };
+fn setup(
+    view: &View,
+    vertices: &[[f32; 3]],
+    normals: &[Vec3],
+    tri: &[u32; 3],
+) -> [Option<RasterTri>; 2] {
+    let Some(p) = corners(vertices, tri) else {
+        return [None, None];
+    };
     let Some(mut face) = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize() else {
         return [None, None];
     };
     // Two-sided: bodies come with either winding, and we may see inside a mouth or sleeve.
     let centroid = (p[0] + p[1] + p[2]) / 3.0;
-    let flip = if face.dot(centroid - view.eye) > 0.0 { -1.0 } else { 1.0 };
+    let flip = if face.dot(centroid - view.eye) > 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
     face *= flip;
-    let mut poly = [ClipVert { pos: Vec3::ZERO, normal: Vec3::ZERO }; 4];
+    let mut poly = [ClipVert {
+        pos: Vec3::ZERO,
+        normal: Vec3::ZERO,
+    }; 4];
     for k in 0..3 {
         let n = normals[tri[k] as usize] * flip;
         // A smooth normal pointing away from the face (creases, flipped winding nearby)
         // would shade the triangle black; the face normal is the better guess there.
         let normal = if n.dot(face) > 0.0 { n } else { face };
-        poly[k] = ClipVert { pos: view.to_view(p[k]), normal };
+        poly[k] = ClipVert {
+            pos: view.camera_coords(p[k]),
+            normal,
+        };
     }
     if !poly[..3].iter().all(|v| v.pos.is_finite()) {
         return [None, None];
@@ -83,7 +111,11 @@ fn setup(view: &View, vertices: &[[f32; 3]], normals: &[Vec3], tri: &[u32; 3]) -
     };
     let fan = |a: usize, b: usize, c: usize| {
         let (pa, pb, pc) = (project(&poly[a])?, project(&poly[b])?, project(&poly[c])?);
-        Some(RasterTri { xy: [pa.0, pb.0, pc.0], inv_z: [pa.1, pb.1, pc.1], normal: [pa.2, pb.2, pc.2] })
+        Some(RasterTri {
+            xy: [pa.0, pb.0, pc.0],
+            inv_z: [pa.1, pb.1, pc.1],
+            normal: [pa.2, pb.2, pc.2],
+        })
     };
     match n {
         3 => [fan(0, 1, 2), None],
@@ -140,7 +172,12 @@ mod tests {
 
     #[test]
     fn invalid_triangles_are_dropped() {
-        let v = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], [f32::NAN, 0.0, 0.0]];
+        let v = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [f32::NAN, 0.0, 0.0],
+        ];
         let tris = [[0, 1, 2], [0, 1, 3], [0, 1, 99], [0, 0, 1]];
         assert!(prepare(&view(), &v, &tris).is_empty());
         assert!(prepare(&view(), &[], &[]).is_empty());

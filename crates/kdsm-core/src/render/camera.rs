@@ -46,7 +46,14 @@ impl Camera {
         width: u32,
         height: u32,
     ) -> Self {
-        Self { eye, target, up, fov_y_deg, width, height }
+        Self {
+            eye,
+            target,
+            up,
+            fov_y_deg,
+            width,
+            height,
+        }
     }
 
     /// Camera that frames the axis-aligned box `[bounds_min, bounds_max]` (m) on its own:
@@ -66,7 +73,10 @@ impl Camera {
             (Vec3::ZERO, Vec3::splat(0.5))
         };
 
-        let (az, el) = (FRAMING_AZIMUTH_DEG.to_radians(), FRAMING_ELEVATION_DEG.to_radians());
+        let (az, el) = (
+            FRAMING_AZIMUTH_DEG.to_radians(),
+            FRAMING_ELEVATION_DEG.to_radians(),
+        );
         // Direction from the box centre towards the eye.
         let back = Vec3::new(az.sin() * el.cos(), el.sin(), az.cos() * el.cos());
         let fwd = -back;
@@ -91,14 +101,25 @@ impl Camera {
             dist = dist.max(c.dot(up).abs() / tan_y - depth_off);
         }
         let eye = centre + back * dist;
-        Self::new(eye.into(), centre.into(), [0.0, 1.0, 0.0], FRAMING_FOV_Y_DEG, width, height)
+        Self::new(
+            eye.into(),
+            centre.into(),
+            [0.0, 1.0, 0.0],
+            FRAMING_FOV_Y_DEG,
+            width,
+            height,
+        )
     }
 
     /// Near clipping distance along the view axis (m): a thousandth of the eye-target
     /// distance, so depth precision scales with the shot; never below 1 micrometre.
     pub fn near_plane(&self) -> f32 {
         let d = (Vec3::from(self.target) - Vec3::from(self.eye)).length();
-        if d.is_finite() { (d * 1e-3).max(1e-6) } else { 1e-6 }
+        if d.is_finite() {
+            (d * 1e-3).max(1e-6)
+        } else {
+            1e-6
+        }
     }
 
     /// Projects a world point (m) to `[x_px, y_px, depth_m]` in this camera's image, where
@@ -107,7 +128,7 @@ impl Camera {
     /// image are still returned.
     pub fn project(&self, p: [f32; 3]) -> Option<[f32; 3]> {
         let view = View::new(self, 1);
-        let v = view.to_view(Vec3::from(p));
+        let v = view.camera_coords(Vec3::from(p));
         if !v.is_finite() || v.z < view.near {
             return None;
         }
@@ -139,7 +160,9 @@ impl View {
     /// Frame of `cam` with pixels subdivided `ss` times per axis.
     pub fn new(cam: &Camera, ss: u32) -> Self {
         let eye = Vec3::from(cam.eye);
-        let fwd = (Vec3::from(cam.target) - eye).try_normalize().unwrap_or(Vec3::NEG_Z);
+        let fwd = (Vec3::from(cam.target) - eye)
+            .try_normalize()
+            .unwrap_or(Vec3::NEG_Z);
         // An up vector parallel to the view axis (or garbage) would leave the frame
         // undefined; fall back to the first world axis that is not parallel to it.
         let right = [Vec3::from(cam.up), Vec3::Y, Vec3::Z, Vec3::X]
@@ -155,12 +178,21 @@ impl View {
         let (w, h) = (cam.width as f32 * ss, cam.height as f32 * ss);
         let fov = cam.fov_y_deg.clamp(1e-3, 179.0).to_radians();
         let focal = 0.5 * h / (0.5 * fov).tan();
-        Self { eye, right, up, fwd, focal, cx: 0.5 * w, cy: 0.5 * h, near: cam.near_plane() }
+        Self {
+            eye,
+            right,
+            up,
+            fwd,
+            focal,
+            cx: 0.5 * w,
+            cy: 0.5 * h,
+            near: cam.near_plane(),
+        }
     }
 
     /// World point (m) to camera-frame coordinates `(right, up, forward)` (m).
     #[inline]
-    pub fn to_view(&self, p: Vec3) -> Vec3 {
+    pub fn camera_coords(&self, p: Vec3) -> Vec3 {
         let d = p - self.eye;
         Vec3::new(d.dot(self.right), d.dot(self.up), d.dot(self.fwd))
     }
@@ -170,7 +202,11 @@ impl View {
     #[inline]
     pub fn project(&self, v: Vec3) -> (f32, f32, f32) {
         let inv_z = 1.0 / v.z;
-        (self.cx + self.focal * v.x * inv_z, self.cy - self.focal * v.y * inv_z, inv_z)
+        (
+            self.cx + self.focal * v.x * inv_z,
+            self.cy - self.focal * v.y * inv_z,
+            inv_z,
+        )
     }
 }
 
@@ -180,7 +216,14 @@ mod tests {
 
     #[test]
     fn target_projects_to_image_centre() {
-        let cam = Camera::new([1.0, 2.0, 5.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0], 40.0, 640, 480);
+        let cam = Camera::new(
+            [1.0, 2.0, 5.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            40.0,
+            640,
+            480,
+        );
         let p = cam.project(cam.target).unwrap();
         assert!((p[0] - 320.0).abs() < 1e-3 && (p[1] - 240.0).abs() < 1e-3);
         let d = (Vec3::from(cam.target) - Vec3::from(cam.eye)).length();
@@ -195,7 +238,9 @@ mod tests {
         assert!(right[0] > 50.0 && (right[1] - 50.0).abs() < 1e-3);
         assert!(up[1] < 50.0 && (up[0] - 50.0).abs() < 1e-3);
         // A point at the top edge of the vertical field of view lands on row 0.
-        let top = cam.project([0.0, 5.0 * 30f32.to_radians().tan(), 0.0]).unwrap();
+        let top = cam
+            .project([0.0, 5.0 * 30f32.to_radians().tan(), 0.0])
+            .unwrap();
         assert!(top[1].abs() < 1e-3);
     }
 
@@ -214,7 +259,10 @@ mod tests {
             let cam = Camera::framing(lo, hi, w, h);
             assert_eq!((cam.width, cam.height), (w, h));
             assert!(cam.eye[1] > 0.9, "eye should be above the box centre");
-            assert!(cam.eye[0] > 0.0 && cam.eye[2] > cam.eye[0], "front-right 3/4 view");
+            assert!(
+                cam.eye[0] > 0.0 && cam.eye[2] > cam.eye[0],
+                "front-right 3/4 view"
+            );
             let mut fills = 0.0f32;
             for k in 0..8 {
                 let c = [

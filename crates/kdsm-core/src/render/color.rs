@@ -35,12 +35,20 @@ fn tables() -> &'static Tables {
 
 /// Exact sRGB transfer function: linear value in [0, 1] to encoded value in [0, 1].
 pub fn linear_to_srgb_exact(x: f32) -> f32 {
-    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
 }
 
 /// Exact inverse sRGB transfer function: encoded value in [0, 1] to linear value in [0, 1].
 pub fn srgb_to_linear_exact(x: f32) -> f32 {
-    if x <= 0.040_45 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) }
+    if x <= 0.040_45 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// Linear value (clamped to [0, 1]; NaN maps to 0) to an sRGB8 level.
@@ -66,7 +74,11 @@ pub fn pack(rgb: [f32; 3]) -> u32 {
 /// Inverse of [`pack`] (ignores the top byte), to linear RGB.
 #[inline]
 pub fn unpack(packed: u32) -> [f32; 3] {
-    [decode(packed as u8), decode((packed >> 8) as u8), decode((packed >> 16) as u8)]
+    [
+        decode(packed as u8),
+        decode((packed >> 8) as u8),
+        decode((packed >> 16) as u8),
+    ]
 }
 
 #[cfg(test)]

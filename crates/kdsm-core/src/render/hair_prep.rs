@@ -35,7 +35,11 @@ pub(crate) fn sanitize_offsets(offsets: &[u32], n_points: usize) -> Vec<u32> {
         .iter()
         .enumerate()
         .map(|(k, &o)| {
-            let o = if k == 0 { o.min(cap) } else { o.clamp(prev, cap) };
+            let o = if k == 0 {
+                o.min(cap)
+            } else {
+                o.clamp(prev, cap)
+            };
             prev = o;
             o
         })
@@ -53,7 +57,10 @@ impl<'a> Strands<'a> {
     /// Wraps the input; never panics on malformed offsets (see [`sanitize_offsets`]).
     pub fn new(points: &'a [[f32; 3]], offsets: &[u32]) -> Self {
         let points = &points[..points.len().min(u32::MAX as usize)];
-        Self { points, offsets: sanitize_offsets(offsets, points.len()) }
+        Self {
+            points,
+            offsets: sanitize_offsets(offsets, points.len()),
+        }
     }
 
     /// Number of particles addressable by the offsets.
@@ -65,7 +72,13 @@ impl<'a> Strands<'a> {
     /// in index order. A segment joins consecutive particles of one strand; it is skipped
     /// if an end is not finite or both ends coincide, cut at the near plane if one end is
     /// behind it, and skipped if both are.
-    pub fn segments(&self, view: &View, shading: &Shading, range: Range<usize>, mut emit: impl FnMut(HairSegment)) {
+    pub fn segments(
+        &self,
+        view: &View,
+        shading: &Shading,
+        range: Range<usize>,
+        mut emit: impl FnMut(HairSegment),
+    ) {
         let offs = &self.offsets;
         let end = range.end.min(self.points.len());
         // Index of the strand whose range contains particle i; -1 before the first.
@@ -73,13 +86,17 @@ impl<'a> Strands<'a> {
         // Colour of particle i + 1 computed last iteration, reused as this one's start.
         let mut cached: Option<(usize, u32)> = None;
         for i in range.start..end {
-            while ((strand + 1) as usize) < offs.len() && offs[(strand + 1) as usize] as usize <= i {
+            while ((strand + 1) as usize) < offs.len() && offs[(strand + 1) as usize] as usize <= i
+            {
                 strand += 1;
             }
             if strand < 0 || strand as usize + 1 >= offs.len() {
                 continue;
             }
-            let (first, last) = (offs[strand as usize] as usize, offs[strand as usize + 1] as usize);
+            let (first, last) = (
+                offs[strand as usize] as usize,
+                offs[strand as usize + 1] as usize,
+            );
             if i + 1 >= last {
                 continue; // the tip starts no segment
             }
@@ -87,7 +104,7 @@ impl<'a> Strands<'a> {
             if !(p.is_finite() && q.is_finite()) || p == q {
                 continue;
             }
-            let (vp, vq) = (view.to_view(p), view.to_view(q));
+            let (vp, vq) = (view.camera_coords(p), view.camera_coords(q));
             if !(vp.is_finite() && vq.is_finite()) || (vp.z < view.near && vq.z < view.near) {
                 continue;
             }
@@ -100,7 +117,12 @@ impl<'a> Strands<'a> {
             let (vp, vq) = (cut_at_near(view, vp, vq), cut_at_near(view, vq, vp));
             let (pa, pb) = (view.project(vp), view.project(vq));
             if [pa.0, pa.1, pb.0, pb.1].iter().all(|c| c.is_finite()) {
-                emit(HairSegment { a: [pa.0, pa.1], b: [pb.0, pb.1], inv_z: [pa.2, pb.2], rgb: [cp, cq] });
+                emit(HairSegment {
+                    a: [pa.0, pa.1],
+                    b: [pb.0, pb.1],
+                    inv_z: [pa.2, pb.2],
+                    rgb: [cp, cq],
+                });
             }
         }
     }
@@ -117,7 +139,11 @@ impl<'a> Strands<'a> {
             .and_then(|q| (q - p).try_normalize())
             .or_else(|| prev.and_then(|q| (p - q).try_normalize()))
             .unwrap_or(view.up);
-        let s = if last - first > 1 { (i - first) as f32 / (last - first - 1) as f32 } else { 0.0 };
+        let s = if last - first > 1 {
+            (i - first) as f32 / (last - first - 1) as f32
+        } else {
+            0.0
+        };
         let to_eye = (view.eye - p).try_normalize().unwrap_or(-view.fwd);
         color::pack(shading.hair(s, tangent, to_eye).into())
     }
@@ -147,11 +173,17 @@ mod tests {
         (View::new(&cam, 1), Shading::new(&RenderOptions::default()))
     }
 
-    fn all_segments(points: &[[f32; 3]], offsets: &[u32], range: Option<Range<usize>>) -> Vec<HairSegment> {
+    fn all_segments(
+        points: &[[f32; 3]],
+        offsets: &[u32],
+        range: Option<Range<usize>>,
+    ) -> Vec<HairSegment> {
         let (view, shading) = setup();
         let s = Strands::new(points, offsets);
         let mut out = Vec::new();
-        s.segments(&view, &shading, range.unwrap_or(0..points.len()), |seg| out.push(seg));
+        s.segments(&view, &shading, range.unwrap_or(0..points.len()), |seg| {
+            out.push(seg)
+        });
         out
     }
 
@@ -195,14 +227,18 @@ mod tests {
         let cut = segs[1];
         assert_eq!(cut.a, segs[0].b);
         assert!((1.0 / cut.inv_z[1] - view.near).abs() < 1e-6);
-        assert!(cut.b[1].is_finite() && cut.b[1] < cut.a[1], "cut end goes up off-screen");
+        assert!(
+            cut.b[1].is_finite() && cut.b[1] < cut.a[1],
+            "cut end goes up off-screen"
+        );
     }
 
     #[test]
     fn ranges_partition_the_segments() {
         let n = 1000;
-        let pts: Vec<[f32; 3]> =
-            (0..n).map(|i| [(i % 13) as f32 * 0.01, (i % 7) as f32 * 0.02, 0.0]).collect();
+        let pts: Vec<[f32; 3]> = (0..n)
+            .map(|i| [(i % 13) as f32 * 0.01, (i % 7) as f32 * 0.02, 0.0])
+            .collect();
         let offs: Vec<u32> = (0..=n as u32 / 6).map(|s| s * 6).collect();
         let whole = all_segments(&pts, &offs, None);
         assert_eq!(whole.len(), (n / 6) * 5);

@@ -67,15 +67,23 @@ pub fn render(
     let tri_bins = Bins::build(&grid, tris.len(), |range, out| {
         for k in range {
             let t = &tris[k];
-            let lo = [t.xy[0][0].min(t.xy[1][0]).min(t.xy[2][0]), t.xy[0][1].min(t.xy[1][1]).min(t.xy[2][1])];
-            let hi = [t.xy[0][0].max(t.xy[1][0]).max(t.xy[2][0]), t.xy[0][1].max(t.xy[1][1]).max(t.xy[2][1])];
+            let lo = [
+                t.xy[0][0].min(t.xy[1][0]).min(t.xy[2][0]),
+                t.xy[0][1].min(t.xy[1][1]).min(t.xy[2][1]),
+            ];
+            let hi = [
+                t.xy[0][0].max(t.xy[1][0]).max(t.xy[2][0]),
+                t.xy[0][1].max(t.xy[1][1]).max(t.xy[2][1]),
+            ];
             grid.cover_box(lo, hi, |tile| out.push((tile, k as u32)));
         }
     });
     // Hair is projected, shaded and binned in one pass per chunk of particles.
     let seg_bins = Bins::build(&grid, strands.num_points(), |range, out| {
         strands.segments(&view, &shading, range, |s| {
-            grid.cover_capsule(s.a, s.b, hair_width.radius(s.inv_z), |tile| out.push((tile, s)));
+            grid.cover_capsule(s.a, s.b, hair_width.radius(s.inv_z), |tile| {
+                out.push((tile, s))
+            });
         });
     });
 
@@ -110,9 +118,19 @@ pub fn render(
 
 /// Hair radius rule in samples for this frame.
 fn hair_width(options: &RenderOptions, view: &camera::View, grid: &TileGrid, ss: u32) -> HairWidth {
-    let positive = |v: f32, fallback: f32| if v.is_finite() && v > 0.0 { v } else { fallback };
+    let positive = |v: f32, fallback: f32| {
+        if v.is_finite() && v > 0.0 {
+            v
+        } else {
+            fallback
+        }
+    };
     let min_radius = 0.5 * positive(options.hair_min_width_px, 1.0) * ss as f32;
-    let world = if options.hair_width_m.is_finite() { options.hair_width_m.max(0.0) } else { 0.0 };
+    let world = if options.hair_width_m.is_finite() {
+        options.hair_width_m.max(0.0)
+    } else {
+        0.0
+    };
     HairWidth {
         min_radius,
         world_radius_focal: 0.5 * world * view.focal,
@@ -124,9 +142,16 @@ fn hair_width(options: &RenderOptions, view: &camera::View, grid: &TileGrid, ss:
 fn background(options: &RenderOptions) -> (Vec3, Vec3) {
     let finite = |c: [f32; 3]| {
         let v = Vec3::from(c);
-        if v.is_finite() { v.max(Vec3::ZERO) } else { Vec3::ZERO }
+        if v.is_finite() {
+            v.max(Vec3::ZERO)
+        } else {
+            Vec3::ZERO
+        }
     };
-    (finite(options.background_top), finite(options.background_bottom))
+    (
+        finite(options.background_top),
+        finite(options.background_bottom),
+    )
 }
 
 #[cfg(test)]

@@ -70,6 +70,7 @@ impl TileBuffer {
     /// Inclusive range of sample indices `0..n` whose local coordinates lie in `[lo, hi]`
     /// (sample `i` sits at local coordinate `i`), or `None` if empty.
     #[inline]
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(a <= b)` also rejects NaN
     fn sample_range(lo: f32, hi: f32, n: usize) -> Option<(usize, usize)> {
         // Comparisons are false for NaN, so garbage ranges are rejected too.
         if !(lo <= hi) {
@@ -96,7 +97,10 @@ impl TileBuffer {
         let inv_len2 = if len2 > 1e-12 { 1.0 / len2 } else { 0.0 };
         let flat = dy.abs() < 1e-12;
         let inv_dy = if flat { 0.0 } else { 1.0 / dy };
-        let (ca, cb) = (Vec3::from(color::unpack(s.rgb[0])), Vec3::from(color::unpack(s.rgb[1])));
+        let (ca, cb) = (
+            Vec3::from(color::unpack(s.rgb[0])),
+            Vec3::from(color::unpack(s.rgb[1])),
+        );
         let z0 = s.inv_z[0];
         let dz = s.inv_z[1] - z0;
         let r2 = r * r;
@@ -134,11 +138,13 @@ impl TileBuffer {
 
     /// Draws a body triangle: sample centres inside or on its edges (shared edges are drawn
     /// twice rather than risking cracks), perspective-correct normals, Lambert shading.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // `!(a <= b)` also rejects NaN
     pub fn draw_triangle(&mut self, tri: &RasterTri, shading: &Shading) {
         // f64 edge functions: near-plane clipping can put vertices at huge coordinates,
         // where f32 products would lose whole samples.
         let p = tri.xy.map(|v| [v[0] as f64, v[1] as f64]);
-        let area = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
+        let area =
+            (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]);
         if !(area.abs() > 1e-9) {
             return;
         }
@@ -150,8 +156,14 @@ impl TileBuffer {
             (ea, eb, -(ea * a[0] + eb * a[1]))
         };
         let e = [edge(p[1], p[2]), edge(p[2], p[0]), edge(p[0], p[1])];
-        let lo = [tri.xy[0][0].min(tri.xy[1][0]).min(tri.xy[2][0]), tri.xy[0][1].min(tri.xy[1][1]).min(tri.xy[2][1])];
-        let hi = [tri.xy[0][0].max(tri.xy[1][0]).max(tri.xy[2][0]), tri.xy[0][1].max(tri.xy[1][1]).max(tri.xy[2][1])];
+        let lo = [
+            tri.xy[0][0].min(tri.xy[1][0]).min(tri.xy[2][0]),
+            tri.xy[0][1].min(tri.xy[1][1]).min(tri.xy[2][1]),
+        ];
+        let hi = [
+            tri.xy[0][0].max(tri.xy[1][0]).max(tri.xy[2][0]),
+            tri.xy[0][1].max(tri.xy[1][1]).max(tri.xy[2][1]),
+        ];
         let (w, h) = (self.w(), self.h());
         let (ox, oy) = (self.rect[0], self.rect[1]);
         let (Some((i0, i1)), Some((j0, j1))) = (
@@ -161,7 +173,11 @@ impl TileBuffer {
             return;
         };
         let iz = tri.inv_z;
-        let n_over_z = [tri.normal[0] * iz[0], tri.normal[1] * iz[1], tri.normal[2] * iz[2]];
+        let n_over_z = [
+            tri.normal[0] * iz[0],
+            tri.normal[1] * iz[1],
+            tri.normal[2] * iz[2],
+        ];
         for j in j0..=j1 {
             let yc = oy as f64 + j as f64 + 0.5;
             for i in i0..=i1 {
@@ -203,7 +219,11 @@ impl TileBuffer {
                     }
                 }
                 let c = sum * norm;
-                out.extend_from_slice(&[color::encode(c.x), color::encode(c.y), color::encode(c.z)]);
+                out.extend_from_slice(&[
+                    color::encode(c.x),
+                    color::encode(c.y),
+                    color::encode(c.z),
+                ]);
             }
         }
     }
@@ -214,14 +234,22 @@ impl TileBuffer {
 #[inline]
 fn floor_i32(v: f32) -> i32 {
     let i = v as i32;
-    if (i as f32) > v { i.saturating_sub(1) } else { i }
+    if (i as f32) > v {
+        i.saturating_sub(1)
+    } else {
+        i
+    }
 }
 
 /// `ceil(v)` as i32, saturating; see [`floor_i32`].
 #[inline]
 fn ceil_i32(v: f32) -> i32 {
     let i = v as i32;
-    if (i as f32) < v { i.saturating_add(1) } else { i }
+    if (i as f32) < v {
+        i.saturating_add(1)
+    } else {
+        i
+    }
 }
 
 #[cfg(test)]
@@ -238,12 +266,20 @@ mod tests {
 
     /// Segment of constant depth and colour.
     fn seg(a: [f32; 2], b: [f32; 2], inv_z: f32, rgb: [f32; 3]) -> HairSegment {
-        HairSegment { a, b, inv_z: [inv_z; 2], rgb: [color::pack(rgb); 2] }
+        HairSegment {
+            a,
+            b,
+            inv_z: [inv_z; 2],
+            rgb: [color::pack(rgb); 2],
+        }
     }
 
     fn covered(b: &TileBuffer) -> Vec<(usize, usize)> {
         let w = b.w();
-        (0..b.inv_z.len()).filter(|&k| b.inv_z[k] > 0.0).map(|k| (k % w, k / w)).collect()
+        (0..b.inv_z.len())
+            .filter(|&k| b.inv_z[k] > 0.0)
+            .map(|k| (k % w, k / w))
+            .collect()
     }
 
     #[test]
@@ -261,7 +297,9 @@ mod tests {
         let c = covered(&b);
         // Rows 9 and 10 (centres 9.5, 10.5), columns whose centres are within [3, 21].
         assert_eq!(c.len(), 2 * 18);
-        assert!(c.iter().all(|&(x, y)| (3..=20).contains(&x) && (9..=10).contains(&y)));
+        assert!(c
+            .iter()
+            .all(|&(x, y)| (3..=20).contains(&x) && (9..=10).contains(&y)));
     }
 
     #[test]
@@ -296,7 +334,14 @@ mod tests {
         assert!((b.inv_z[k] - (1.0 + 20.5 / 32.0)).abs() < 1e-5);
         // Winding does not matter.
         let (mut b2, _) = buffer(32);
-        b2.draw_triangle(&RasterTri { xy: [tri.xy[0], tri.xy[2], tri.xy[1]], inv_z: [1.0, 1.0, 2.0], ..tri }, &shading);
+        b2.draw_triangle(
+            &RasterTri {
+                xy: [tri.xy[0], tri.xy[2], tri.xy[1]],
+                inv_z: [1.0, 1.0, 2.0],
+                ..tri
+            },
+            &shading,
+        );
         assert_eq!(covered(&b2), c);
     }
 

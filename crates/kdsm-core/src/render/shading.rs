@@ -24,7 +24,11 @@ impl Shading {
     pub fn new(options: &RenderOptions) -> Self {
         let finite = |c: [f32; 3]| {
             let v = Vec3::from(c);
-            if v.is_finite() { v.max(Vec3::ZERO) } else { Vec3::ZERO }
+            if v.is_finite() {
+                v.max(Vec3::ZERO)
+            } else {
+                Vec3::ZERO
+            }
         };
         let light_dir = Vec3::from(options.light_direction)
             .try_normalize()
@@ -34,11 +38,19 @@ impl Shading {
         Self {
             light_dir,
             light_color: finite(options.light_color),
-            ambient: if options.ambient.is_finite() { options.ambient.clamp(0.0, 1.0) } else { 0.0 },
+            ambient: if options.ambient.is_finite() {
+                options.ambient.clamp(0.0, 1.0)
+            } else {
+                0.0
+            },
             body_color: finite(options.body_color),
             hair_root: finite(options.hair_root_color),
             hair_tip: finite(options.hair_tip_color),
-            spec_exponent: if exp.is_finite() && exp > 0.0 { exp } else { 1.0 },
+            spec_exponent: if exp.is_finite() && exp > 0.0 {
+                exp
+            } else {
+                1.0
+            },
             spec_strength: if options.hair_specular_strength.is_finite() {
                 options.hair_specular_strength.max(0.0)
             } else {
@@ -67,7 +79,9 @@ impl Shading {
         let base = self.hair_root.lerp(self.hair_tip, s.clamp(0.0, 1.0));
         let tl = t.dot(self.light_dir);
         let diffuse = (1.0 - tl * tl).max(0.0).sqrt();
-        let h = (self.light_dir + v).try_normalize().unwrap_or(self.light_dir);
+        let h = (self.light_dir + v)
+            .try_normalize()
+            .unwrap_or(self.light_dir);
         let th = t.dot(h);
         let spec = (1.0 - th * th).max(0.0).sqrt().powf(self.spec_exponent);
         let key = (1.0 - self.ambient) * diffuse;

@@ -24,7 +24,13 @@ impl Rng {
 
 /// Fur ball: `strands` hairs of `per` particles growing out of a sphere of `radius` (m)
 /// at the origin, slightly bent by gravity. Returns (points, offsets).
-fn fur_ball(strands: usize, per: usize, radius: f32, length: f32, seed: u64) -> (Vec<[f32; 3]>, Vec<u32>) {
+fn fur_ball(
+    strands: usize,
+    per: usize,
+    radius: f32,
+    length: f32,
+    seed: u64,
+) -> (Vec<[f32; 3]>, Vec<u32>) {
     let mut rng = Rng(seed);
     let mut pts = Vec::with_capacity(strands * per);
     let mut offs = Vec::with_capacity(strands + 1);
@@ -51,7 +57,11 @@ fn sphere(radius: f32, rings: u32, segs: u32) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) 
         let th = std::f32::consts::PI * r as f32 / rings as f32;
         for s in 0..segs {
             let ph = std::f32::consts::TAU * s as f32 / segs as f32;
-            v.push([radius * th.sin() * ph.cos(), radius * th.cos(), radius * th.sin() * ph.sin()]);
+            v.push([
+                radius * th.sin() * ph.cos(),
+                radius * th.cos(),
+                radius * th.sin() * ph.sin(),
+            ]);
         }
     }
     let mut t = Vec::new();
@@ -86,7 +96,15 @@ fn empty_scene_is_the_background_gradient() {
     assert!(px(&img, 70, 3, 0)[0] > px(&img, 70, 3, 49)[0]);
     // Constant along rows.
     assert!((0..70).all(|x| px(&img, 70, x, 20) == px(&img, 70, 0, 20)));
-    assert!(render(&Camera { width: 0, ..cam }, &[], &[], &[], &[], &RenderOptions::default()).is_empty());
+    assert!(render(
+        &Camera { width: 0, ..cam },
+        &[],
+        &[],
+        &[],
+        &[],
+        &RenderOptions::default()
+    )
+    .is_empty());
 }
 
 #[test]
@@ -132,9 +150,17 @@ fn body_and_hair_occlude_each_other_by_depth() {
     let body_front = tri(0.5);
     let front = render(&cam, &body_front, &[[0, 1, 2]], &hair, &[0, 2], &o);
     let body_only = render(&cam, &body_front, &[[0, 1, 2]], &[], &[], &o);
-    assert_eq!(centre(&front), centre(&body_only), "triangle in front must hide the hair");
+    assert_eq!(
+        centre(&front),
+        centre(&body_only),
+        "triangle in front must hide the hair"
+    );
     let back = render(&cam, &tri(-0.5), &[[0, 1, 2]], &hair, &[0, 2], &o);
-    assert_eq!(centre(&back), centre(&hair_only), "hair in front of the triangle must show");
+    assert_eq!(
+        centre(&back),
+        centre(&hair_only),
+        "hair in front of the triangle must show"
+    );
     assert_ne!(centre(&back), centre(&body_only));
     // The red hair is visible where it leaves the triangle in front.
     let p = px(&front, w, 20, 31);
@@ -166,9 +192,25 @@ fn degenerate_input_is_skipped_not_fatal() {
     let cam = front_camera(w, h);
     let o = RenderOptions::default();
     let bg = empty(&cam, &o);
-    let nan = [[f32::NAN; 3], [0.0, 0.0, 0.0], [f32::INFINITY, 1.0, 0.0], [0.1, 0.1, 0.1], [0.1, 0.1, 0.1]];
+    let nan = [
+        [f32::NAN; 3],
+        [0.0, 0.0, 0.0],
+        [f32::INFINITY, 1.0, 0.0],
+        [0.1, 0.1, 0.1],
+        [0.1, 0.1, 0.1],
+    ];
     // Only NaN/inf-touching and zero-length segments: nothing drawn.
-    assert_eq!(render(&cam, &nan, &[[0, 1, 2], [1, 3, 4], [0, 7, 9]], &nan, &[0, 2, 5], &o), bg);
+    assert_eq!(
+        render(
+            &cam,
+            &nan,
+            &[[0, 1, 2], [1, 3, 4], [0, 7, 9]],
+            &nan,
+            &[0, 2, 5],
+            &o
+        ),
+        bg
+    );
     // Malformed offsets (decreasing, past the end) do not panic.
     let pts = [[0.0, 0.0, 0.0], [0.2, 0.0, 0.0], [0.2, 0.2, 0.0]];
     let _ = render(&cam, &[], &[], &pts, &[2, 1, 0, 99], &o);
@@ -179,7 +221,10 @@ fn degenerate_input_is_skipped_not_fatal() {
     assert_ne!(img, bg);
     // Everything behind the camera: background.
     let behind = [[0.0, 0.0, 6.0], [1.0, 0.0, 7.0]];
-    assert_eq!(render(&cam, &behind, &[[0, 1, 0]], &behind, &[0, 2], &o), bg);
+    assert_eq!(
+        render(&cam, &behind, &[[0, 1, 0]], &behind, &[0, 2], &o),
+        bg
+    );
     // A triangle crossing the near plane covers the image bottom without garbage.
     let floor = [[-50.0, -0.5, 50.0], [50.0, -0.5, 50.0], [0.0, -0.5, -50.0]];
     let img = render(&cam, &floor, &[[0, 1, 2]], &[], &[], &o);
@@ -200,7 +245,8 @@ fn long_hair_is_continuous_across_tiles() {
     for x in (pa[0].ceil() as u32 + 1)..(pb[0].floor() as u32 - 1) {
         let t = (x as f32 + 0.5 - pa[0]) / (pb[0] - pa[0]);
         let y = (pa[1] + t * (pb[1] - pa[1])) as u32;
-        let hit = (y.saturating_sub(1)..=(y + 1).min(h - 1)).any(|yy| px(&img, w, x, yy) != px(&bg, w, x, yy));
+        let hit = (y.saturating_sub(1)..=(y + 1).min(h - 1))
+            .any(|yy| px(&img, w, x, yy) != px(&bg, w, x, yy));
         assert!(hit, "gap at column {x}");
     }
 }
