@@ -226,7 +226,7 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
         except BaseException:
             writer.abort()
             if mp4 is not None:
-                mp4.abort()
+                mp4.__exit__(*sys.exc_info())  # discards the partial file
             raise
         finally:
             progress.close()

@@ -248,7 +248,10 @@ fn kinematic_step<'py>(
         let distance = BodyDistance::new(bv, bt);
         let (lo, hi) = bounds_of(bv);
         let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
-        let bounds = DistanceBounds::new(&distance, lo, hi, 2.0 * thickness + 0.02 * extent, extent / 48.0);
+        // Finer cells skip more particles but cost more exact queries at the band: scale
+        // the grid with the particle count (16 to 256 cells along the longest axis).
+        let per_axis = ((p as f64).cbrt() * 1.5).round().clamp(16.0, 256.0) as f32;
+        let bounds = DistanceBounds::new(&distance, bv, bt, 2.0 * thickness + 0.02 * extent, extent / per_axis);
         let body = kinematic::PushoutBody { distance: &distance, bounds: &bounds };
         kinematic::kinematic_step(v, t, &strands, r, Some(body), &params, &mut out)
     });

@@ -46,6 +46,36 @@ impl SignedDistance for Sphere {
     }
 }
 
+/// An octahedron-subdivided sphere of radius `r` around the origin: closed, outward, welded.
+#[cfg(test)]
+pub(crate) fn sphere_mesh(r: f32, levels: usize) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    let mut v: Vec<[f32; 3]> = vec![[1., 0., 0.], [-1., 0., 0.], [0., 1., 0.], [0., -1., 0.], [0., 0., 1.], [0., 0., -1.]];
+    let mut t: Vec<[u32; 3]> = vec![[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]];
+    for _ in 0..levels {
+        let mut mid = std::collections::HashMap::new();
+        let mut nt = Vec::new();
+        for tri in &t {
+            let m: Vec<u32> = (0..3)
+                .map(|e| {
+                    let (a, b) = (tri[e].min(tri[(e + 1) % 3]), tri[e].max(tri[(e + 1) % 3]));
+                    *mid.entry((a, b)).or_insert_with(|| {
+                        let p: [f32; 3] = std::array::from_fn(|k| 0.5 * (v[a as usize][k] + v[b as usize][k]));
+                        v.push(p);
+                        (v.len() - 1) as u32
+                    })
+                })
+                .collect();
+            nt.extend([[tri[0], m[0], m[2]], [m[0], tri[1], m[1]], [m[2], m[1], tri[2]], [m[0], m[1], m[2]]]);
+        }
+        t = nt;
+    }
+    for p in v.iter_mut() {
+        let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        *p = p.map(|x| x / l * r);
+    }
+    (v, t)
+}
+
 impl SignedDistance for super::body_distance::BodyDistance {
     fn signed_distance(&self, p: [f32; 3]) -> f32 {
         super::body_distance::BodyDistance::signed_distance(self, p)

@@ -1,60 +1,139 @@
-//! Conservative bounds on a signed distance from a coarse grid of samples.
+//! Conservative bounds on a body's signed distance from a narrow-band grid.
 //!
-//! A signed distance is 1-Lipschitz, so the value at a cell centre bounds the value anywhere
-//! in the cell to within half the cell diagonal. Pushout uses these bounds to skip the exact
-//! (BVH) query for the particles that are certainly farther than the hair thickness from
-//! the body, which is most of them, without ever skipping one that is not.
+//! Pushout needs the exact distance only for particles near (or inside) the body. A grid over
+//! the body's box stores the exact signed distance at the centres of the cells within a band
+//! of the surface; since a signed distance is 1-Lipschitz, that value bounds the distance
+//! anywhere in the cell to within half the cell diagonal. Every other cell is farther than
+//! the band radius from every triangle, so its sign is constant and is found by a flood fill
+//! from the grid border. A particle whose lower bound is at least the hair thickness is
+//! skipped without ever skipping one that is not.
 use rayon::prelude::*;
 
 use super::sdf::SignedDistance;
 
-/// Signed distances sampled at cell centres of a regular grid that covers a body's box.
+/// Cell state: `OUTSIDE` / `INSIDE` for cells beyond the band, else the centre's distance.
+const OUTSIDE: f32 = f32::INFINITY;
+const INSIDE: f32 = f32::NEG_INFINITY;
+
+/// Signed-distance bounds on a regular grid covering a body's box.
 #[derive(Clone, Debug)]
 pub struct DistanceBounds {
     origin: [f32; 3],
     cell: f32,
     dims: [usize; 3],
-    /// Signed distance at each cell centre, m; x fastest.
+    /// Per cell (x fastest): the centre's signed distance in the band, else ±∞ for the side.
     values: Vec<f32>,
-    /// Half the cell diagonal, m.
     half_diagonal: f32,
+    /// Every point of a cell beyond the band is at least this far from the surface, m.
+    band: f32,
     /// Every point outside the grid is at least this far outside the body, m.
     outside_margin: f32,
 }
 
 impl DistanceBounds {
-    /// Samples `sdf` over the box `lo..hi` (the body's bounds, m) grown by `margin` m, with
-    /// cubic cells of about `cell` m (at most 256 cells per axis).
-    pub fn new(sdf: &dyn SignedDistance, lo: [f32; 3], hi: [f32; 3], margin: f32, cell: f32) -> DistanceBounds {
-        let mut cell = cell.max(1e-6);
-        for k in 0..3 {
-            let extent = hi[k] - lo[k] + 2.0 * margin;
-            cell = cell.max(extent / 256.0);
+    /// Builds the bounds of the closed mesh (`vertices` #N by 3, `triangles` #M by 3) whose
+    /// signed distance is `sdf`, on cells of about `cell` m (at most 256 per axis) over its
+    /// box grown by `margin` m.
+    pub fn new(
+        sdf: &dyn SignedDistance,
+        vertices: &[[f32; 3]],
+        triangles: &[[u32; 3]],
+        margin: f32,
+        cell: f32,
+    ) -> DistanceBounds {
+        let mut lo = [f32::INFINITY; 3];
+        let mut hi = [f32::NEG_INFINITY; 3];
+        for v in vertices {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
         }
+        if vertices.is_empty() {
+            lo = [0.0; 3];
+            hi = [0.0; 3];
+        }
+        let mut cell = cell.max(1e-6);
+        let margin = margin.max(2.0 * cell);
+        for k in 0..3 {
+            cell = cell.max((hi[k] - lo[k] + 2.0 * margin) / 256.0);
+        }
+        let margin = margin.max(2.0 * cell);
         let origin = [lo[0] - margin, lo[1] - margin, lo[2] - margin];
-        let dims: [usize; 3] =
-            std::array::from_fn(|k| (((hi[k] - lo[k] + 2.0 * margin) / cell).ceil() as usize).max(1));
+        let dims: [usize; 3] = std::array::from_fn(|k| (((hi[k] - lo[k] + 2.0 * margin) / cell).ceil() as usize).max(1));
+        let half_diagonal = 0.5 * cell * 3f32.sqrt();
+        // Band cells: those overlapping a triangle's box grown by the band radius.
+        let band = cell;
         let n = dims[0] * dims[1] * dims[2];
-        let values: Vec<f32> = (0..n)
+        let mut in_band = vec![false; n];
+        let to_cell = |x: f32, k: usize| (((x - origin[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        for t in triangles {
+            let p = t.map(|i| vertices[i as usize]);
+            let a: [usize; 3] = std::array::from_fn(|k| to_cell(p[0][k].min(p[1][k]).min(p[2][k]) - band - half_diagonal, k));
+            let b: [usize; 3] = std::array::from_fn(|k| to_cell(p[0][k].max(p[1][k]).max(p[2][k]) + band + half_diagonal, k));
+            for z in a[2]..=b[2] {
+                for y in a[1]..=b[1] {
+                    let row = dims[0] * (y + dims[1] * z);
+                    in_band[row + a[0]..=row + b[0]].iter_mut().for_each(|c| *c = true);
+                }
+            }
+        }
+        let centre = |idx: usize| {
+            let i = idx % dims[0];
+            let j = (idx / dims[0]) % dims[1];
+            let k = idx / (dims[0] * dims[1]);
+            [
+                origin[0] + (i as f32 + 0.5) * cell,
+                origin[1] + (j as f32 + 0.5) * cell,
+                origin[2] + (k as f32 + 0.5) * cell,
+            ]
+        };
+        // A marked cell whose centre is farther than band + half diagonal from the surface is
+        // farther than `band` everywhere: it leaves the band (and the fill finds its side).
+        let reach = band + half_diagonal;
+        let mut values: Vec<f32> = (0..n)
             .into_par_iter()
             .with_min_len(256)
             .map(|idx| {
-                let i = idx % dims[0];
-                let j = (idx / dims[0]) % dims[1];
-                let k = idx / (dims[0] * dims[1]);
-                let c = [
-                    origin[0] + (i as f32 + 0.5) * cell,
-                    origin[1] + (j as f32 + 0.5) * cell,
-                    origin[2] + (k as f32 + 0.5) * cell,
-                ];
-                sdf.signed_distance(c)
+                if !in_band[idx] {
+                    return INSIDE;
+                }
+                sdf.sample(centre(idx), reach).map_or(INSIDE, |s| s.signed_distance)
             })
             .collect();
-        DistanceBounds { origin, cell, dims, values, half_diagonal: 0.5 * cell * 3f32.sqrt(), outside_margin: margin }
+        in_band.par_iter_mut().zip(values.par_iter()).for_each(|(b, v)| *b = *v != INSIDE);
+        // Cells beyond the band reached from the border without crossing the band are outside.
+        let mut stack: Vec<usize> = Vec::new();
+        for idx in 0..n {
+            let i = idx % dims[0];
+            let j = (idx / dims[0]) % dims[1];
+            let k = idx / (dims[0] * dims[1]);
+            let border = i == 0 || j == 0 || k == 0 || i + 1 == dims[0] || j + 1 == dims[1] || k + 1 == dims[2];
+            if border && !in_band[idx] && values[idx] == INSIDE {
+                values[idx] = OUTSIDE;
+                stack.push(idx);
+            }
+        }
+        let strides = [1usize, dims[0], dims[0] * dims[1]];
+        while let Some(idx) = stack.pop() {
+            let c = [idx % dims[0], (idx / dims[0]) % dims[1], idx / (dims[0] * dims[1])];
+            for axis in 0..3 {
+                for up in [false, true] {
+                    if (!up && c[axis] == 0) || (up && c[axis] + 1 == dims[axis]) {
+                        continue;
+                    }
+                    let nb = if up { idx + strides[axis] } else { idx - strides[axis] };
+                    if !in_band[nb] && values[nb] == INSIDE {
+                        values[nb] = OUTSIDE;
+                        stack.push(nb);
+                    }
+                }
+            }
+        }
+        DistanceBounds { origin, cell, dims, values, half_diagonal, band, outside_margin: margin }
     }
 
-    /// (lower, upper) bounds of the signed distance at `p`, m. Outside the grid the lower
-    /// bound is the margin the grid was grown by and the upper bound is infinite.
+    /// (lower, upper) bounds of the signed distance at `p`, m; infinite where unknown.
     #[inline]
     pub fn bounds(&self, p: [f32; 3]) -> (f32, f32) {
         let mut idx = [0usize; 3];
@@ -66,7 +145,13 @@ impl DistanceBounds {
             idx[k] = u as usize;
         }
         let v = self.values[idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2])];
-        (v - self.half_diagonal, v + self.half_diagonal)
+        if v == OUTSIDE {
+            (self.band, f32::INFINITY)
+        } else if v == INSIDE {
+            (f32::NEG_INFINITY, -self.band)
+        } else {
+            (v - self.half_diagonal, v + self.half_diagonal)
+        }
     }
 
     /// Cell edge length, m.
@@ -78,22 +163,27 @@ impl DistanceBounds {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::sdf::Sphere;
+    use crate::geometry::body_distance::BodyDistance;
 
     #[test]
-    fn bounds_contain_the_true_distance() {
-        let s = Sphere { center: [0.1, -0.2, 0.3], radius: 0.5 };
-        let g = DistanceBounds::new(&s, [-0.4, -0.7, -0.2], [0.6, 0.3, 0.8], 0.1, 0.07);
+    fn bounds_contain_the_true_distance_inside_and_out() {
+        let (v, t) = crate::geometry::sdf::sphere_mesh(0.5, 4);
+        let d = BodyDistance::new(&v, &t);
+        let g = DistanceBounds::new(&d, &v, &t, 0.1, 0.03);
         let mut seed = 12345u64;
         let mut rnd = || {
             seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
         };
+        let (mut far_out, mut deep_in) = (0, 0);
         for _ in 0..20000 {
-            let p = [0.1 + 0.9 * rnd(), -0.2 + 0.9 * rnd(), 0.3 + 0.9 * rnd()];
+            let p = [0.9 * rnd(), 0.9 * rnd(), 0.9 * rnd()];
             let (lo, hi) = g.bounds(p);
-            let d = s.signed_distance(p);
-            assert!(lo <= d + 1e-6 && d <= hi + 1e-6, "{lo} <= {d} <= {hi} at {p:?}");
+            let s = d.signed_distance(p);
+            assert!(lo <= s + 1e-6 && s <= hi + 1e-6, "{lo} <= {s} <= {hi} at {p:?}");
+            far_out += (hi == f32::INFINITY) as usize;
+            deep_in += (lo == f32::NEG_INFINITY) as usize;
         }
+        assert!(far_out > 1000 && deep_in > 100, "the band is narrow: {far_out} {deep_in}");
     }
 }

@@ -257,7 +257,8 @@ mod tests {
         }
         let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
         let sphere = Sphere { center: [0.0; 3], radius: 1.0 };
-        let bounds = DistanceBounds::new(&sphere, [-1.0; 3], [1.0; 3], 0.1, 0.05);
+        let (sv, st) = crate::geometry::sdf::sphere_mesh(1.0, 4);
+        let bounds = DistanceBounds::new(&sphere, &sv, &st, 0.1, 0.05);
         let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
         let mut out = vec![[0.0; 3]; pts.len()];
         let params = KinematicParams { thickness: 0.01, pushout_iterations: 8 };
