@@ -33,7 +33,7 @@ def test_mohawk_counts_at_scale_one(mohawk_scene):
     assert g.particle_count == 15784
     assert g.strand_offsets[-1] == g.particle_count
     assert mohawk_scene.frames == 48 and mohawk_scene.body.frame_count == 48
-    assert mohawk_scene.kdsm_cell_size is None
+    assert mohawk_scene.kdsm_cell_size > 0
 
 
 def test_bear_count_formula(bear_scene):
