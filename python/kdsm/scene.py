@@ -104,7 +104,12 @@ def load_scene_file(path: str | Path) -> SceneFile:
     def get(section, key, default=None):
         return data.get(section, {}).get(key, default)
 
+    from kdsm import scenes
+
     scene = SceneFile(path=path, builtin=get("scene", "builtin"))
+    if scene.builtin not in scenes.names():
+        raise KdsmError(f"{path}: scene.builtin: unknown scene '{scene.builtin}' "
+                        f"(built-in scenes: {', '.join(scenes.names())})")
     scene.scale = float(get("scene", "scale", 1.0))
     if not scene.scale > 0:
         raise KdsmError(f"{path}: scene.scale: expected a positive number, found {scene.scale}")
