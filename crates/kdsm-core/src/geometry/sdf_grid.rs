@@ -150,7 +150,10 @@ impl DistanceBounds {
         } else if v == INSIDE {
             (f32::NEG_INFINITY, -self.band)
         } else {
-            (v - self.half_diagonal, v + self.half_diagonal)
+            // 1-Lipschitz: the distance to the cell centre bounds the change (≤ half diagonal).
+            let c: [f32; 3] = std::array::from_fn(|k| self.origin[k] + (idx[k] as f32 + 0.5) * self.cell);
+            let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2)).sqrt() * (1.0 + 1e-6);
+            (v - r, v + r)
         }
     }
 

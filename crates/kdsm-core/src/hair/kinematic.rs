@@ -181,15 +181,19 @@ fn sweep_strand(
         let x = reconstruct_one(verts, tets[strands.tet[i] as usize], strands.bary[i]);
         let mut y = on_sphere(prev, sub(x, prev), l, last_dir);
         if let Some(body) = body {
+            // The signed distance at the final y when a query already told it.
+            let mut known = None;
             let mut moved = false;
             for _ in 0..params.pushout_iterations {
                 let (lo, hi) = body.bounds.bounds(y);
                 if lo >= params.thickness {
+                    known = Some(lo);
                     break;
                 }
                 let reach = lo.abs().max(hi.abs()) + params.thickness;
                 let Some(s) = body.distance.sample(y, reach) else { break };
                 if s.signed_distance >= params.thickness * 0.999 {
+                    known = Some(s.signed_distance);
                     break;
                 }
                 y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
@@ -198,12 +202,18 @@ fn sweep_strand(
             if moved {
                 report.pushed += 1;
             }
-            let (lo, hi) = body.bounds.bounds(y);
-            if lo < 0.0 {
-                if let Some(s) = body.distance.sample(y, lo.abs().max(hi.abs())) {
-                    report.max_penetration = report.max_penetration.max(-(s.signed_distance as f64));
+            let depth = match known {
+                Some(sd) => -sd,
+                None => {
+                    let (lo, hi) = body.bounds.bounds(y);
+                    if lo < 0.0 {
+                        body.distance.sample(y, lo.abs().max(hi.abs())).map_or(0.0, |s| -s.signed_distance)
+                    } else {
+                        0.0
+                    }
                 }
-            }
+            };
+            report.max_penetration = report.max_penetration.max(depth.max(0.0) as f64);
         }
         let d = sub(y, prev);
         if l > 0.0 {
