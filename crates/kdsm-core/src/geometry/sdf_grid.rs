@@ -23,7 +23,6 @@ pub struct DistanceBounds {
     dims: [usize; 3],
     /// Per cell (x fastest): the centre's signed distance in the band, else ±∞ for the side.
     values: Vec<f32>,
-    half_diagonal: f32,
     /// Every point of a cell beyond the band is at least this far from the surface, m.
     band: f32,
     /// Every point outside the grid is at least this far outside the body, m.
@@ -130,7 +129,7 @@ impl DistanceBounds {
                 }
             }
         }
-        DistanceBounds { origin, cell, dims, values, half_diagonal, band, outside_margin: margin }
+        DistanceBounds { origin, cell, dims, values, band, outside_margin: margin }
     }
 
     /// (lower, upper) bounds of the signed distance at `p`, m; infinite where unknown.
