@@ -9,7 +9,6 @@ import pytest
 from pxr import Usd, UsdGeom
 
 import kdsm
-from kdsm import pipeline
 
 
 def kdsm_cmd(*args, cwd=None):
@@ -139,25 +138,3 @@ def test_frame_range_outside_the_animation(tmp_path):
     r = kdsm_cmd("run", f, "--frames", "100:120", "--out", tmp_path / "out")
     assert r.returncode == 2 and "--frames" in r.stderr
     assert not (tmp_path / "out").exists()
-
-
-def test_a_run_that_fails_midway_leaves_no_half_written_directory(tmp_path, mohawk, monkeypatch):
-    out = tmp_path / "run"
-    out.mkdir()
-    (out / "keep.txt").write_text("previous run")
-    calls = {"n": 0}
-    real = pipeline.kinematic_step
-
-    def failing(*a, **k):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise RuntimeError("simulated crash")
-        return real(*a, **k)
-
-    monkeypatch.setattr(pipeline, "kinematic_step", failing)
-    with pytest.raises(RuntimeError):
-        kdsm.run("mohawk", mohawk.body, mohawk.groom, out, kdsm.RunOptions(frames=[0, 1, 2], preview=True),
-                 kdsm_cell_size=mohawk.kdsm_cell_size)
-    assert (out / "keep.txt").read_text() == "previous run"
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt"]
-    assert not leftovers(tmp_path)

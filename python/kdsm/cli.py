@@ -58,6 +58,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("scene_file", type=Path)
     r.add_argument("--out", type=Path, default=None, help="run directory (default [output] dir, or out/NAME)")
     r.add_argument("--frames", type=_frames_arg, default=None, help="frames A:B (B exclusive)")
+    for cmd in (d, r):
+        cmd.add_argument("--workers", type=_count, default=None,
+                         help="local worker processes (default: one per core for big runs)")
+        cmd.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                         help="run the frames on this Dask distributed scheduler (e.g. tcp://host:8786)")
+        cmd.add_argument("--overwrite", action="store_true",
+                         help="replace an output directory that holds a different run")
     sub.add_parser("scenes", help="list the built-in scenes")
     return p
 
@@ -122,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
             out = args.out or sf.out_dir or Path("out") / sf.path.stem
             options = RunOptions(frames=frames, cell_size=sf.cell_size, thickness=sf.thickness, repair=sf.repair,
                                  preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height)
+        options.workers, options.scheduler, options.overwrite = args.workers, args.scheduler, args.overwrite
         stats = run(spec.name, spec.body, spec.groom, out, options, kdsm_cell_size=spec.kdsm_cell_size)
         print(_summary(stats, out))
         return 0

@@ -1,14 +1,26 @@
-"""The kinematic pipeline as named stages: build, embed, then per frame skin, repair,
-kinematic step, write. A run directory appears only when it is complete."""
+"""The kinematic pipeline as named stages: build the KDSM and embedding once, then per
+frame skin, repair, run the kinematic step and write the frame's own files; finally
+assemble the stage, the stats and the preview movie.
+
+Run directory:
+    run.json              what the run is (a rerun with the same identity resumes)
+    rest.usdc             the rest pose (topology, widths, defaults)
+    frames/NNNN.usdc      one frame's time samples; NNNN.png its preview; NNNN.json its stats
+    scene.usdc            the top-level stage: rest.usdc + the frames as value clips
+    stats.json            counts, KDSM quality and every frame's stats
+    preview.mp4, preview_NNNN.png
+Every file is written through a temporary name and a rename; a frame is complete when its
+JSON exists, so a run killed at any moment resumes from its complete frames.
+"""
 from __future__ import annotations
 
+import hashlib
 import json
 import logging
 import os
 import shutil
 import sys
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,11 +28,15 @@ import numpy as np
 
 from kdsm.body import Body
 from kdsm.errors import KdsmError
+from kdsm.frames import (FrameContext, frame_layer_path, frame_png_path, frame_stats_path, is_complete,
+                         write_json)
 from kdsm.groom import Groom
-from kdsm.kinematic import kinematic_step, skin_body
-from kdsm.tetmesh import build_kdsm, skin_kdsm
+from kdsm.kinematic import skin_body
+from kdsm.tetmesh import build_kdsm
 
 log = logging.getLogger("kdsm")
+
+RUN_FORMAT = 1
 
 
 @dataclass
@@ -32,8 +48,12 @@ class RunOptions:
     thickness      hair-to-skin distance kept by pushout, m (default 1e-3 x body size)
     repair         run inversion repair on the skinned KDSM
     preview        write preview.mp4 and preview_NNNN.png
-    preview_pngs   how many frames also go to PNG
+    preview_pngs   how many frames also go to preview_NNNN.png
     width, height  preview size, pixels
+    workers        local worker processes (None: one per core for big runs, else one)
+    scheduler      address of a Dask distributed scheduler to run the frames on
+    overwrite      replace a run directory that holds a different run
+    mode           hair mode ("kinematic"; time-dependent modes refuse frame parallelism)
     """
 
     frames: list[int] | None = None
@@ -44,36 +64,27 @@ class RunOptions:
     preview_pngs: int = 4
     width: int = 1280
     height: int = 720
+    workers: int | None = None
+    scheduler: str | None = None
+    overwrite: bool = False
+    mode: str = "kinematic"
     extra: dict = field(default_factory=dict)
-
-
-class _Timer:
-    def __init__(self):
-        self.times: dict[str, float] = {}
-
-    @contextmanager
-    def stage(self, name: str):
-        t0 = time.perf_counter()
-        try:
-            yield
-        finally:
-            self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - t0
 
 
 def _progress(total: int, description: str):
     """A rich progress bar on a terminal, plain log lines elsewhere."""
     if sys.stderr.isatty():
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                            TextColumn("{task.fields[rate]}"), TimeRemainingColumn(), transient=False)
-        return _RichProgress(progress, total, description)
+        return _RichProgress(total, description)
     return _LogProgress(total, description)
 
 
 class _RichProgress:
-    def __init__(self, progress, total, description):
-        self.p, self.total, self.t0 = progress, total, time.perf_counter()
+    def __init__(self, total, description):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self.p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                          TextColumn("{task.fields[rate]}"), TimeRemainingColumn())
+        self.t0 = time.perf_counter()
         self.p.start()
         self.task = self.p.add_task(description, total=total, rate="")
 
@@ -99,45 +110,68 @@ class _LogProgress:
         pass
 
 
-@contextmanager
-def atomic_directory(out_dir: Path):
-    """Yields a fresh staging directory beside `out_dir`; on success it replaces `out_dir`
-    in one rename, on failure it is removed and `out_dir` is left as it was."""
-    out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = out_dir.parent / f".{out_dir.name}.partial-{os.getpid()}"
-    if staging.exists():
-        shutil.rmtree(staging)
-    staging.mkdir()
-    try:
-        yield staging
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    old = None
-    if out_dir.exists():
-        old = out_dir.parent / f".{out_dir.name}.old-{os.getpid()}"
-        os.replace(out_dir, old)
-    os.replace(staging, out_dir)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+def _digest(*arrays) -> str:
+    h = hashlib.blake2b(digest_size=16)
+    for a in arrays:
+        if a is None:
+            h.update(b"-")
+            continue
+        a = np.ascontiguousarray(a)
+        h.update(str((a.dtype.str, a.shape)).encode())
+        h.update(memoryview(a).cast("B"))
+    return h.hexdigest()
 
 
-def _write_json(path: Path, data) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2))
-    os.replace(tmp, path)
+def _identity(name: str, body: Body, groom: Groom, kdsm_cell: float, thickness: float, options: RunOptions) -> dict:
+    """What makes two runs the same: inputs, settings and the output format."""
+    return {
+        "format": RUN_FORMAT,
+        "scene": name,
+        "mode": options.mode,
+        "inputs": _digest(body.rest_vertices, body.triangles, body.skin_weights, body.joint_world, body.point_cache,
+                          groom.points, groom.strand_offsets, groom.root_triangle, groom.root_bary, groom.widths),
+        "cell_size": kdsm_cell,
+        "thickness": thickness,
+        "repair": options.repair,
+        "preview": [options.preview, options.width, options.height],
+    }
+
+
+def _prepare_run_dir(run_dir: Path, identity: dict, overwrite: bool) -> None:
+    marker = run_dir / "run.json"
+    if run_dir.exists():
+        if marker.exists():
+            try:
+                old = json.loads(marker.read_text())
+            except (OSError, ValueError):
+                old = None
+            if old == identity:
+                return
+            if not overwrite:
+                raise KdsmError(f"{run_dir}: holds a different run (scene {old.get('scene') if old else '?'}, other "
+                                "inputs or settings); pass --overwrite to replace it, or choose another --out")
+        elif any(run_dir.iterdir()) and not overwrite:
+            raise KdsmError(f"{run_dir}: exists and is not a kdsm run directory; pass --overwrite or choose another --out")
+        shutil.rmtree(run_dir)
+    (run_dir / "frames").mkdir(parents=True)
+    write_json(marker, identity)
+
+
+def _check_mode(options: RunOptions, workers: int) -> None:
+    if options.mode != "kinematic" and (workers > 1 or options.scheduler):
+        raise KdsmError(f"hair.mode: '{options.mode}' is time-dependent (each frame needs the one before), so its "
+                        "frames cannot run in parallel: drop --scheduler/--workers")
 
 
 def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options: RunOptions | None = None,
         *, kdsm_cell_size: float | None = None) -> dict:
     """Runs the kinematic pipeline on `body` and `groom` into `out_dir` and returns the stats.
 
-    Writes scene.usdc, stats.json and (with options.preview) preview.mp4 and preview_NNNN.png.
+    Frames already complete in `out_dir` from the same run are kept, so an interrupted run
+    resumes where it stopped. Writes the files listed in this module's docstring.
     """
-    if options.preview:
-        from kdsm import preview as pv
-    from kdsm.io.usd import StageWriter
+    from kdsm.distributed import default_workers, run_frames
+    from kdsm.io.usd import write_clip_stage, write_rest_layer
 
     options = options or RunOptions()
     frames = options.frames if options.frames is not None else list(range(body.frame_count))
@@ -146,17 +180,53 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     bad = [f for f in frames if not 0 <= f < body.frame_count]
     if bad:
         raise KdsmError(f"frames: frame {bad[0]} is outside the animation (0..{body.frame_count - 1})")
+    frames = sorted(set(frames))
     size = body.size()
     thickness = options.thickness if options.thickness is not None else 1e-3 * size
     cell = options.cell_size if options.cell_size is not None else kdsm_cell_size
 
-    timer = _Timer()
-    with timer.stage("build_kdsm"):
-        kdsm, embedding = build_kdsm(body, groom, cell_size=cell)
-    rest_lengths = groom.rest_lengths()
+    t0 = time.perf_counter()
+    kdsm, embedding = build_kdsm(body, groom, cell_size=cell)
+    build_s = time.perf_counter() - t0
     log.info("KDSM: %d vertices, %d tets (cell %.4g m); %d strands, %d particles",
              kdsm.vertex_count, kdsm.tet_count, kdsm.cell_size, groom.strand_count, groom.particle_count)
+    rest_lengths = groom.rest_lengths()
+    camera = _camera(body, groom, rest_lengths, frames, options) if options.preview else None
+    ctx = FrameContext(body=body, groom=groom, kdsm=kdsm, embedding=embedding, rest_lengths=rest_lengths,
+                       thickness=thickness, repair=options.repair, camera=camera)
 
+    run_dir = Path(out_dir)
+    identity = _identity(name, body, groom, kdsm.cell_size, thickness, options)
+    todo_all = frames
+    workers = options.workers if options.workers is not None else default_workers(groom.particle_count, len(todo_all))
+    _check_mode(options, workers)
+    _prepare_run_dir(run_dir, identity, options.overwrite)
+    rest_path = run_dir / "rest.usdc"
+    if not rest_path.exists():
+        write_rest_layer(rest_path, body_vertices=body.rest_vertices, triangles=body.triangles,
+                         hair_points=groom.points, strand_offsets=groom.strand_offsets, widths=groom.widths,
+                         kdsm_vertices=kdsm.vertices, tets=kdsm.tets)
+    todo = [f for f in frames if not is_complete(run_dir, f)]
+    if len(todo) < len(frames):
+        log.warning("%s: resuming, %d of %d frames already complete", run_dir, len(frames) - len(todo), len(frames))
+    progress = _progress(len(frames), name)
+    count = [len(frames) - len(todo)]
+
+    def on_done(stats: dict) -> None:
+        count[0] += 1
+        progress.advance(count[0], f"length err {stats['max_length_error']:.1e}")
+
+    try:
+        run_frames(ctx, run_dir, todo, workers=min(workers, max(len(todo), 1)), scheduler=options.scheduler,
+                   on_done=on_done)
+    finally:
+        progress.close()
+
+    per_frame = [json.loads(frame_stats_path(run_dir, f).read_text()) for f in frames]
+    write_clip_stage(run_dir / "scene.usdc", [(f, f"frames/{frame_layer_path(run_dir, f).name}") for f in frames],
+                     fps=body.fps)
+    if options.preview:
+        _assemble_preview(run_dir, frames, body.fps, options)
     stats = {
         "scene": name,
         "counts": {
@@ -168,70 +238,45 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
             "body_triangles": int(body.triangles.shape[0]),
         },
         "kdsm": {"cell_size": kdsm.cell_size, "quality": kdsm.quality, "held_vertices": int(kdsm.fixed.sum())},
-        "settings": {"thickness": thickness, "fps": body.fps, "repair": options.repair},
-        "time_s": {"build_kdsm": timer.times["build_kdsm"]},
-        "frames": [],
+        "settings": {"thickness": thickness, "fps": body.fps, "repair": options.repair, "workers": workers,
+                     "scheduler": options.scheduler},
+        "time_s": {"build_kdsm": build_s},
+        "frames": per_frame,
     }
-
-    with atomic_directory(Path(out_dir)) as staging:
-        writer = StageWriter(
-            staging / "scene.usdc", body_vertices=body.rest_vertices, triangles=body.triangles,
-            hair_points=groom.points, strand_offsets=groom.strand_offsets, widths=groom.widths,
-            kdsm_vertices=kdsm.vertices, tets=kdsm.tets, fps=body.fps, start=frames[0], end=frames[-1])
-        mp4 = None
-        camera = None
-        png_frames = set()
-        if options.preview:
-            bodies = np.stack([skin_body(body, f) for f in frames])
-            strand_lengths = np.add.reduceat(rest_lengths, groom.strand_offsets[:-1].astype(np.int64))
-            hair_reach = float(strand_lengths.max()) if groom.strand_count else 0.0
-            lo = bodies.reshape(-1, 3).min(axis=0) - hair_reach
-            hi = bodies.reshape(-1, 3).max(axis=0) + hair_reach
-            camera = pv.frame_camera(lo, hi, options.width, options.height)
-            mp4 = pv.Mp4Writer(staging / "preview.mp4", body.fps, options.width, options.height)
-            k = max(1, min(options.preview_pngs, len(frames)))
-            png_frames = {frames[int(round(i * (len(frames) - 1) / max(k - 1, 1)))] for i in range(k)}
-        progress = _progress(len(frames), name)
-        try:
-            for i, f in enumerate(frames):
-                t = _Timer()
-                with t.stage("skin_body"):
-                    body_vertices = skin_body(body, f)
-                with t.stage("skin_kdsm"):
-                    sk = skin_kdsm(kdsm, body, f, repair=options.repair)
-                with t.stage("kinematic"):
-                    hair, report = kinematic_step(sk.vertices, kdsm, embedding, groom, body_vertices, body,
-                                                  thickness=thickness, rest_lengths=rest_lengths)
-                if not np.isfinite(hair).all():
-                    raise KdsmError(f"frame {f}: the kinematic step produced non-finite positions")
-                with t.stage("write_usd"):
-                    writer.add_frame(f, body_vertices, hair, sk.vertices)
-                if mp4 is not None:
-                    with t.stage("preview"):
-                        image = pv.render_frame(camera, body_vertices, body.triangles, hair, groom.strand_offsets)
-                        mp4.append(image)
-                        if f in png_frames:
-                            pv.write_png(staging / f"preview_{f:04d}.png", image)
-                stats["frames"].append({
-                    "frame": f,
-                    "time_s": t.times,
-                    "max_length_error": report.max_length_error,
-                    "max_penetration": report.max_penetration,
-                    "pushed_particles": report.pushed,
-                    "outside_kdsm": int(embedding.outside),
-                    "inverted_tets_skinned": sk.inverted_skinned,
-                    "inverted_tets_repaired": sk.inverted_repaired,
-                })
-                progress.advance(i + 1, f"length err {report.max_length_error:.1e}")
-        except BaseException:
-            writer.abort()
-            if mp4 is not None:
-                mp4.__exit__(*sys.exc_info())  # discards the partial file
-            raise
-        finally:
-            progress.close()
-        writer.close()
-        if mp4 is not None:
-            mp4.close()
-        _write_json(staging / "stats.json", stats)
+    write_json(run_dir / "stats.json", stats)
     return stats
+
+
+def _camera(body: Body, groom: Groom, rest_lengths: np.ndarray, frames: list[int], options: RunOptions) -> dict:
+    """A fixed camera framing the body over the whole shot, grown by the longest strand."""
+    from kdsm import preview
+
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for f in frames:
+        v = skin_body(body, f)
+        lo = np.minimum(lo, v.min(axis=0))
+        hi = np.maximum(hi, v.max(axis=0))
+    reach = 0.0
+    if groom.strand_count:
+        reach = float(np.add.reduceat(rest_lengths, groom.strand_offsets[:-1].astype(np.int64)).max())
+    return preview.frame_camera(lo - reach, hi + reach, options.width, options.height)
+
+
+def _assemble_preview(run_dir: Path, frames: list[int], fps: float, options: RunOptions) -> None:
+    """preview.mp4 from every frame's PNG, and a few of them as preview_NNNN.png."""
+    from PIL import Image
+
+    from kdsm import preview
+
+    with preview.Mp4Writer(run_dir / "preview.mp4", fps, options.width, options.height) as mp4:
+        for f in frames:
+            with Image.open(frame_png_path(run_dir, f)) as im:
+                mp4.append(np.asarray(im.convert("RGB")))
+    k = max(1, min(options.preview_pngs, len(frames)))
+    picks = sorted({frames[int(round(i * (len(frames) - 1) / max(k - 1, 1)))] for i in range(k)})
+    for f in picks:
+        dst = run_dir / f"preview_{f:04d}.png"
+        tmp = dst.with_name(f".{dst.name}.tmp")
+        shutil.copyfile(frame_png_path(run_dir, f), tmp)
+        os.replace(tmp, dst)

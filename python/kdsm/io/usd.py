@@ -25,6 +25,50 @@ def _hair_extent(points: np.ndarray, widths: np.ndarray) -> Vt.Vec3fArray:
     return Vt.Vec3fArray([Gf.Vec3f(*map(float, lo)), Gf.Vec3f(*map(float, hi))])
 
 
+def _set_stage_metadata(stage, fps: float, start: int, end: int, meters_per_unit: float) -> None:
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
+    stage.SetTimeCodesPerSecond(fps)
+    stage.SetFramesPerSecond(fps)
+    stage.SetStartTimeCode(start)
+    stage.SetEndTimeCode(end)
+
+
+def define_rest_prims(stage, *, body_vertices, triangles, hair_points, strand_offsets, widths, kdsm_vertices, tets):
+    """Defines /World, /World/Body, /World/Hair and /World/Kdsm with the rest pose as the
+    attribute defaults; returns the (Mesh, BasisCurves, TetMesh) schema objects."""
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+
+    mesh = UsdGeom.Mesh.Define(stage, "/World/Body")
+    tri = np.ascontiguousarray(triangles, np.int32)
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(tri), 3, np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(tri.reshape(-1)))
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(body_vertices, np.float32)))
+    mesh.CreateExtentAttr(_extent(body_vertices))
+
+    curves = UsdGeom.BasisCurves.Define(stage, "/World/Hair")
+    curves.CreateTypeAttr(UsdGeom.Tokens.linear)
+    counts = np.diff(np.asarray(strand_offsets, np.int64)).astype(np.int32)
+    curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(counts))
+    curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(hair_points, np.float32)))
+    curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(np.ascontiguousarray(widths, np.float32)))
+    curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
+    curves.CreateExtentAttr(_hair_extent(hair_points, np.asarray(widths, np.float32)))
+
+    tet = UsdGeom.TetMesh.Define(stage, "/World/Kdsm")
+    tets32 = np.ascontiguousarray(tets, np.int32)
+    tet.CreateTetVertexIndicesAttr(Vt.Vec4iArray.FromNumpy(tets32))
+    tet.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(kdsm_vertices, np.float32)))
+    tet.CreateExtentAttr(_extent(kdsm_vertices))
+    surface = UsdGeom.TetMesh.ComputeSurfaceFaces(tet, Usd.TimeCode.Default())
+    tet.CreateSurfaceFaceVertexIndicesAttr(surface)
+    # The KDSM is a working structure: visible on request, not in renders.
+    UsdGeom.Imageable(tet).CreatePurposeAttr(UsdGeom.Tokens.guide)
+    return mesh, curves, tet
+
+
 class StageWriter:
     """Writes `/World/Body` (Mesh), `/World/Hair` (linear BasisCurves with widths) and
     `/World/Kdsm` (TetMesh) to `path`, through a temporary file renamed on `close()`.
@@ -36,47 +80,13 @@ class StageWriter:
     def __init__(self, path: str | os.PathLike, *, body_vertices, triangles, hair_points, strand_offsets,
                  widths, kdsm_vertices, tets, fps: float, start: int, end: int, meters_per_unit: float = 1.0):
         self.path = Path(path)
-        self._tmp = self.path.with_name(f".{self.path.stem}.{os.getpid()}.tmp{self.path.suffix}")
-        layer = Sdf.Layer.CreateNew(str(self._tmp))
+        self._tmp, layer = _atomic_layer(self.path)
         stage = Usd.Stage.Open(layer)
-        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-        UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit)
-        stage.SetTimeCodesPerSecond(fps)
-        stage.SetFramesPerSecond(fps)
-        stage.SetStartTimeCode(start)
-        stage.SetEndTimeCode(end)
-        world = UsdGeom.Xform.Define(stage, "/World")
-        stage.SetDefaultPrim(world.GetPrim())
-
-        mesh = UsdGeom.Mesh.Define(stage, "/World/Body")
-        tri = np.ascontiguousarray(triangles, np.int32)
-        mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(tri), 3, np.int32)))
-        mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(tri.reshape(-1)))
-        mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-        mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(body_vertices, np.float32)))
-        mesh.CreateExtentAttr(_extent(body_vertices))
-
-        curves = UsdGeom.BasisCurves.Define(stage, "/World/Hair")
-        curves.CreateTypeAttr(UsdGeom.Tokens.linear)
-        counts = np.diff(np.asarray(strand_offsets, np.int64)).astype(np.int32)
-        curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(counts))
-        curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(hair_points, np.float32)))
-        w = curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(np.ascontiguousarray(widths, np.float32)))
-        curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
+        _set_stage_metadata(stage, fps, start, end, meters_per_unit)
+        mesh, curves, tet = define_rest_prims(
+            stage, body_vertices=body_vertices, triangles=triangles, hair_points=hair_points,
+            strand_offsets=strand_offsets, widths=widths, kdsm_vertices=kdsm_vertices, tets=tets)
         self._widths = np.asarray(widths, np.float32)
-        curves.CreateExtentAttr(_hair_extent(hair_points, self._widths))
-        del w
-
-        tet = UsdGeom.TetMesh.Define(stage, "/World/Kdsm")
-        tets32 = np.ascontiguousarray(tets, np.int32)
-        tet.CreateTetVertexIndicesAttr(Vt.Vec4iArray.FromNumpy(tets32))
-        tet.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(kdsm_vertices, np.float32)))
-        tet.CreateExtentAttr(_extent(kdsm_vertices))
-        surface = UsdGeom.TetMesh.ComputeSurfaceFaces(tet, Usd.TimeCode.Default())
-        tet.CreateSurfaceFaceVertexIndicesAttr(surface)
-        # The KDSM is a working structure: visible on request, not in renders.
-        UsdGeom.Imageable(tet).CreatePurposeAttr(UsdGeom.Tokens.guide)
-
         self._stage, self._layer = stage, layer
         self._mesh, self._curves, self._tet = mesh, curves, tet
 
@@ -121,3 +131,81 @@ def write_stage(path, body, groom, kdsm, frames, *, start: int | None = None, en
         writer.abort()
         raise
     return writer.close()
+
+
+# --- Streaming layout: a rest layer, one layer per frame, and a top-level stage of clips ---
+
+REST_LAYER = "rest.usdc"
+MANIFEST_LAYER = "manifest.usda"
+
+
+def _atomic_layer(path: Path):
+    """A new layer at a temporary name beside `path`; `os.replace` it into place after Save()."""
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    if tmp.exists():
+        tmp.unlink()
+    return tmp, Sdf.Layer.CreateNew(str(tmp))
+
+
+def write_rest_layer(path, *, body_vertices, triangles, hair_points, strand_offsets, widths, kdsm_vertices,
+                     tets) -> Path:
+    """Writes the rest pose (topology, widths, rest positions as defaults) as its own layer."""
+    path = Path(path)
+    tmp, layer = _atomic_layer(path)
+    stage = Usd.Stage.Open(layer)
+    define_rest_prims(stage, body_vertices=body_vertices, triangles=triangles, hair_points=hair_points,
+                      strand_offsets=strand_offsets, widths=widths, kdsm_vertices=kdsm_vertices, tets=tets)
+    layer.Save()
+    del stage
+    os.replace(tmp, path)
+    return path
+
+
+def write_frame_layer(path, frame: int, *, body_vertices, hair_points, widths, kdsm_vertices) -> Path:
+    """Writes one frame's positions and extents as time samples at `frame` (overs only)."""
+    path = Path(path)
+    tmp, layer = _atomic_layer(path)
+    stage = Usd.Stage.Open(layer)
+    t = Usd.TimeCode(frame)
+    for prim_path, points, extent in (
+        ("/World/Body", body_vertices, _extent(body_vertices)),
+        ("/World/Hair", hair_points, _hair_extent(hair_points, np.asarray(widths, np.float32))),
+        ("/World/Kdsm", kdsm_vertices, _extent(kdsm_vertices)),
+    ):
+        prim = stage.OverridePrim(prim_path)
+        prim.CreateAttribute("points", Sdf.ValueTypeNames.Point3fArray).Set(
+            Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(points, np.float32)), t)
+        prim.CreateAttribute("extent", Sdf.ValueTypeNames.Float3Array).Set(extent, t)
+    layer.Save()
+    del stage
+    os.replace(tmp, path)
+    return path
+
+
+def write_clip_stage(path, frame_layers: list[tuple[int, str]], *, fps: float, meters_per_unit: float = 1.0) -> Path:
+    """Writes the top-level stage: /World references the rest layer beside `path` (the
+    defaults) and takes its animation from the frame layers as value clips.
+    `frame_layers` lists (frame, path relative to the stage's directory), in frame order."""
+    path = Path(path)
+    frames = [f for f, _ in frame_layers]
+    first = Sdf.Layer.FindOrOpen(str(path.parent / frame_layers[0][1]))
+    manifest = Usd.ClipsAPI.GenerateClipManifestFromLayers([first], "/World")
+    manifest_tmp = path.parent / f".{MANIFEST_LAYER}.{os.getpid()}.tmp.usda"
+    manifest.Export(str(manifest_tmp))
+    os.replace(manifest_tmp, path.parent / MANIFEST_LAYER)
+    tmp, layer = _atomic_layer(path)
+    stage = Usd.Stage.Open(layer)
+    _set_stage_metadata(stage, fps, frames[0], frames[-1], meters_per_unit)
+    world = stage.OverridePrim("/World")
+    world.GetReferences().AddReference(f"./{REST_LAYER}")
+    stage.SetDefaultPrim(world)
+    clips = Usd.ClipsAPI(world)
+    clips.SetClipAssetPaths([Sdf.AssetPath(f"./{p}") for _, p in frame_layers])
+    clips.SetClipPrimPath("/World")
+    clips.SetClipActive([(float(f), float(i)) for i, f in enumerate(frames)])
+    clips.SetClipTimes([(float(f), float(f)) for f in frames])
+    clips.SetClipManifestAssetPath(Sdf.AssetPath(f"./{MANIFEST_LAYER}"))
+    layer.Save()
+    del stage
+    os.replace(tmp, path)
+    return path

@@ -1,0 +1,151 @@
+"""One frame of a kinematic run: computed from the run's static context alone, written as
+its own files, so frames can run in any order, on any worker, and resume after a crash.
+
+A frame's files in `RUN/frames/`: `NNNN.usdc` (time samples of that frame), `NNNN.png`
+(preview, when enabled) and `NNNN.json` (its stats). The JSON is written last, each file
+through a temporary name and a rename: a frame is complete exactly when its JSON exists.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from kdsm.body import Body
+from kdsm.errors import KdsmError
+from kdsm.groom import Groom
+from kdsm.kinematic import kinematic_step, skin_body
+from kdsm.tetmesh import Embedding, Kdsm, skin_kdsm
+
+
+@dataclass
+class FrameContext:
+    """Everything a frame needs, sent once to each worker.
+
+    thickness   hair-to-skin distance kept by pushout, m
+    camera      preview camera (None: no preview)
+    """
+
+    body: Body
+    groom: Groom
+    kdsm: Kdsm
+    embedding: Embedding
+    rest_lengths: np.ndarray
+    thickness: float
+    repair: bool = True
+    camera: dict | None = None
+
+    def __setstate__(self, state):
+        # Serializers (Dask's among them) may hand arrays back unaligned; the engine reads
+        # arrays in place, so realign them once here rather than copying every frame.
+        self.__dict__.update({k: _aligned(v) for k, v in state.items()})
+
+
+def _aligned(obj):
+    """`obj` with every numpy array in it (through dataclasses and dicts) C-contiguous and aligned."""
+    import dataclasses
+
+    if isinstance(obj, np.ndarray):
+        return np.require(obj, requirements=["C", "A"])
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        for f in dataclasses.fields(obj):
+            setattr(obj, f.name, _aligned(getattr(obj, f.name)))
+        return obj
+    if isinstance(obj, dict):
+        return {k: _aligned(v) for k, v in obj.items()}
+    return obj
+
+
+def frame_stem(frame: int) -> str:
+    return f"{frame:04d}"
+
+
+def frame_stats_path(run_dir: Path, frame: int) -> Path:
+    return Path(run_dir) / "frames" / f"{frame_stem(frame)}.json"
+
+
+def frame_layer_path(run_dir: Path, frame: int) -> Path:
+    return Path(run_dir) / "frames" / f"{frame_stem(frame)}.usdc"
+
+
+def frame_png_path(run_dir: Path, frame: int) -> Path:
+    return Path(run_dir) / "frames" / f"{frame_stem(frame)}.png"
+
+
+def is_complete(run_dir: Path, frame: int) -> bool:
+    """Whether every file of `frame` was written (its stats JSON, written last, exists)."""
+    return frame_stats_path(run_dir, frame).exists()
+
+
+def write_json(path: Path, data) -> None:
+    """Writes JSON through a temporary file and a rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(data, indent=2))
+    os.replace(tmp, path)
+
+
+class _Timer:
+    def __init__(self):
+        self.times: dict[str, float] = {}
+
+    @contextmanager
+    def stage(self, name: str):
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - t0
+
+
+def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None):
+    """(body_vertices, hair, kdsm_vertices, stats) of `frame`: skinning, repair, kinematic step."""
+    t = timer or _Timer()
+    with t.stage("skin_body"):
+        body_vertices = skin_body(ctx.body, frame)
+    with t.stage("skin_kdsm"):
+        sk = skin_kdsm(ctx.kdsm, ctx.body, frame, repair=ctx.repair)
+    with t.stage("kinematic"):
+        hair, report = kinematic_step(sk.vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
+                                      thickness=ctx.thickness, rest_lengths=ctx.rest_lengths)
+    if not np.isfinite(hair).all():
+        raise KdsmError(f"frame {frame}: the kinematic step produced non-finite positions")
+    stats = {
+        "frame": frame,
+        "time_s": t.times,
+        "max_length_error": report.max_length_error,
+        "max_penetration": report.max_penetration,
+        "pushed_particles": report.pushed,
+        "outside_kdsm": int(ctx.embedding.outside),
+        "inverted_tets_skinned": sk.inverted_skinned,
+        "inverted_tets_repaired": sk.inverted_repaired,
+    }
+    return body_vertices, hair, sk.vertices, stats
+
+
+def run_frame(ctx: FrameContext, run_dir: str | os.PathLike, frame: int) -> dict:
+    """Computes `frame` and writes its files into `run_dir/frames`; returns its stats.
+    The unit of work of every executor (serial, local pool, Dask)."""
+    from kdsm.io.usd import write_frame_layer
+
+    run_dir = Path(run_dir)
+    t = _Timer()
+    body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, frame, t)
+    with t.stage("write_usd"):
+        write_frame_layer(frame_layer_path(run_dir, frame), frame, body_vertices=body_vertices, hair_points=hair,
+                          widths=ctx.groom.widths, kdsm_vertices=kdsm_vertices)
+    if ctx.camera is not None:
+        from kdsm import preview
+
+        with t.stage("preview"):
+            image = preview.render_frame(ctx.camera, body_vertices, ctx.body.triangles, hair,
+                                         ctx.groom.strand_offsets)
+            preview.write_png(frame_png_path(run_dir, frame), image)
+    stats["time_s"] = t.times
+    write_json(frame_stats_path(run_dir, frame), stats)
+    return stats
