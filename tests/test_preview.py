@@ -106,11 +106,11 @@ def test_render_is_deterministic():
 
 def test_shape_errors_name_the_argument():
     cam = front_camera()
-    with pytest.raises(ValueError, match=r"hair_points.*\(P, 3\)"):
+    with pytest.raises(ValueError, match=r"hair_points.*\(N,3\)"):
         preview.render_frame(cam, None, None, np.zeros((4, 2)), [0, 4])
-    with pytest.raises(ValueError, match=r"body_triangles.*\(M, 3\)"):
+    with pytest.raises(ValueError, match=r"body_triangles.*\(N,3\)"):
         preview.render_frame(cam, np.zeros((3, 3)), np.zeros((1, 4)), None, None)
-    with pytest.raises(ValueError, match=r"strand_offsets.*\(S\+1,\)"):
+    with pytest.raises(ValueError, match=r"strand_offsets.*\(N,\)"):
         preview.render_frame(cam, None, None, np.zeros((4, 3)), np.zeros((2, 2)))
     with pytest.raises(ValueError, match="camera"):
         preview.render_frame({"eye": (0, 0, 1)}, None, None, None, None)

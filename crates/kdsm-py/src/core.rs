@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{check_indices, flat, rows, to_numpy_rows};
+use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, shape_text, to_numpy_rows};
 
 /// bcc_lattice(lo, hi, cell, pad) -> (origin (3,), dims (3,), vertices (V,3) f32):
 /// the BCC lattice covering the box lo..hi (m) with cubes of `cell` m, `pad` extra cubes per side.
@@ -95,9 +95,7 @@ fn reconstruct<'py>(
     let b = rows::<f32, 3>(&bary, "bary", "float32")?;
     let e = flat(&tet, "tet", Some(b.len()))?;
     check_indices(t, v.len(), "tets")?;
-    if let Some(bad) = e.iter().find(|&&x| x as usize >= t.len()) {
-        return Err(PyValueError::new_err(format!("tet: index {bad} past the {} tets", t.len())));
-    }
+    check_index_list(e, t.len(), "tet", "tets")?;
     let mut out = vec![[0f32; 3]; b.len()];
     py.detach(|| embedding::reconstruct(v, t, e, b, &mut out));
     to_numpy_rows(py, out)
@@ -114,15 +112,16 @@ fn skin_points<'py>(
     let r = rows::<f32, 3>(&rest, "rest", "float32")?;
     let ms = matrices.shape();
     if ms[1] != 4 || ms[2] != 4 {
-        return Err(PyValueError::new_err(format!("matrices: expected a (J,4,4) float64 array, got shape {ms:?}")));
+        return Err(PyValueError::new_err(format!("matrices: expected a (J,4,4) float64 array, got {}", shape_text(ms))));
     }
     let ws = weights.shape();
     if ws[0] != r.len() || ws[1] != ms[0] {
         return Err(PyValueError::new_err(format!(
-            "weights: expected shape ({}, {}) (one row per point, one column per joint), got {ws:?}", r.len(), ms[0])));
+            "weights: expected a ({},{}) float32 array (one row per point, one column per joint), got {}",
+            r.len(), ms[0], shape_text(ws))));
     }
-    let w = weights.as_slice().map_err(|_| PyValueError::new_err("weights: expected a C-contiguous array"))?;
-    let m = matrices.as_slice().map_err(|_| PyValueError::new_err("matrices: expected a C-contiguous array"))?;
+    let w = contiguous(&weights, "weights")?;
+    let m = contiguous(&matrices, "matrices")?;
     // SAFETY: (J,4,4) contiguous f64 is J consecutive [f64; 16].
     let m: &[lbs::SkinMatrix] = unsafe { std::slice::from_raw_parts(m.as_ptr() as *const lbs::SkinMatrix, ms[0]) };
     let mut out = vec![[0f32; 3]; r.len()];
@@ -142,14 +141,12 @@ fn transfer_weights<'py>(
 ) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
     let shape = body_weights.shape();
     let (n, j) = (shape[0], shape[1]);
-    let bw = body_weights.as_slice().map_err(|_| PyValueError::new_err("body_weights: expected a C-contiguous array"))?;
+    let bw = contiguous(&body_weights, "body_weights")?;
     let tris = rows::<u32, 3>(&triangles, "triangles", "uint32")?;
     check_indices(tris, n, "triangles")?;
     let cb = rows::<f32, 3>(&closest_bary, "closest_bary", "float32")?;
     let ct = flat(&closest_triangle, "closest_triangle", Some(cb.len()))?;
-    if let Some(bad) = ct.iter().find(|&&x| x as usize >= tris.len()) {
-        return Err(PyValueError::new_err(format!("closest_triangle: index {bad} past the {} triangles", tris.len())));
-    }
+    check_index_list(ct, tris.len(), "closest_triangle", "triangles")?;
     let out = py.detach(|| weights::transfer_weights(bw, j, tris, ct, cb));
     PyArray1::from_vec(py, out).reshape([cb.len(), j])
 }
@@ -166,7 +163,7 @@ fn smooth_weights<'py>(
     let shape = weights.shape();
     let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
     check_indices(t, shape[0], "tets")?;
-    let mut w = weights.as_slice().map_err(|_| PyValueError::new_err("weights: expected a C-contiguous array"))?.to_vec();
+    let mut w = contiguous(&weights, "weights")?.to_vec();
     py.detach(|| weights::smooth_weights(&mut w, shape[1], t, iterations, alpha));
     PyArray1::from_vec(py, w).reshape([shape[0], shape[1]])
 }
@@ -185,9 +182,7 @@ fn root_positions<'py>(
     check_indices(tris, v.len(), "triangles")?;
     let b = rows::<f32, 3>(&root_bary, "root_bary", "float32")?;
     let t = flat(&root_triangle, "root_triangle", Some(b.len()))?;
-    if let Some(bad) = t.iter().find(|&&x| x as usize >= tris.len()) {
-        return Err(PyValueError::new_err(format!("root_triangle: index {bad} past the {} triangles", tris.len())));
-    }
+    check_index_list(t, tris.len(), "root_triangle", "triangles")?;
     let mut out = vec![[0f32; 3]; b.len()];
     py.detach(|| kdsm_core::hair::roots::root_positions(v, tris, t, b, &mut out));
     to_numpy_rows(py, out)
@@ -219,9 +214,7 @@ fn kinematic_step<'py>(
     let b = rows::<f32, 3>(&bary, "bary", "float32")?;
     let p = b.len();
     let e = flat(&tet, "tet", Some(p))?;
-    if let Some(bad) = e.iter().find(|&&x| x as usize >= t.len()) {
-        return Err(PyValueError::new_err(format!("tet: index {bad} past the {} tets", t.len())));
-    }
+    check_index_list(e, t.len(), "tet", "tets")?;
     let off = flat(&strand_offsets, "strand_offsets", None)?;
     if off.is_empty() || off[0] != 0 || *off.last().unwrap() as usize != p || off.windows(2).any(|w| w[1] < w[0]) {
         return Err(PyValueError::new_err(format!(
@@ -229,9 +222,7 @@ fn kinematic_step<'py>(
     }
     let rl = flat(&rest_lengths, "rest_lengths", Some(p))?;
     let r = rows::<f32, 3>(&roots, "roots", "float32")?;
-    if r.len() + 1 != off.len() {
-        return Err(PyValueError::new_err(format!("roots: expected {} rows (one per strand), got {}", off.len() - 1, r.len())));
-    }
+    check_count("roots", r.len(), off.len() - 1, "rows, one per strand")?;
     let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
     let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
     check_indices(bt, bv.len(), "body_triangles")?;

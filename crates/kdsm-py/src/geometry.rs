@@ -3,80 +3,33 @@ use kdsm_core::geometry::body_distance::BodyDistance;
 use kdsm_core::geometry::winding;
 use kdsm_core::mesh::quality;
 use kdsm_core::skin::repair::{InversionRepair, RepairOptions};
-use numpy::ndarray::{Array1, Array2};
-use numpy::{Element, IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
+use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-fn shape_text(shape: &[usize]) -> String {
-    match shape {
-        [n] => format!("({n},)"),
-        _ => format!("({})", shape.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(",")),
-    }
-}
+use crate::convert::{check_count, check_indices, flat_of, rows_of, to_numpy_rows, RowsArg};
 
-/// How a rejected argument looked: "(10,2)" for a right-typed array, else its dtype and shape.
-fn describe(obj: &Bound<'_, PyAny>) -> String {
-    let dtype = obj.getattr("dtype").and_then(|d| d.str()).map(|s| s.to_string());
-    let shape = obj.getattr("shape").and_then(|s| s.extract::<Vec<usize>>());
-    match (dtype, shape) {
-        (Ok(d), Ok(s)) => format!("a {d} array of shape {}", shape_text(&s)),
-        _ => obj.get_type().name().map_or_else(|_| "an object".to_string(), |n| format!("a {n}")),
-    }
-}
-
-/// Copies an (N, K) array of exact dtype T (any strides) into rows; ValueError naming the argument.
-fn rows<T: Element + Copy, const K: usize>(name: &str, dtype: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<[T; K]>> {
-    let expected = format!("{name}: expected an (N,{K}) {dtype} array");
-    let arr: PyReadonlyArrayDyn<'_, T> =
-        obj.extract().map_err(|_| PyValueError::new_err(format!("{expected}, got {}", describe(obj))))?;
-    let shape = arr.shape().to_vec();
-    if shape.len() != 2 || shape[1] != K {
-        return Err(PyValueError::new_err(format!("{expected}, got {}", shape_text(&shape))));
-    }
-    if let Ok(flat) = arr.as_slice() {
-        return Ok(flat.chunks_exact(K).map(|c| std::array::from_fn(|k| c[k])).collect());
-    }
-    let view = arr.as_array();
-    Ok((0..shape[0]).map(|i| std::array::from_fn(|k| view[[i, k]])).collect())
-}
-
-/// Copies an (N,) array of exact dtype T; ValueError naming the argument.
-fn vector<T: Element + Copy>(name: &str, dtype: &str, obj: &Bound<'_, PyAny>) -> PyResult<Vec<T>> {
-    let expected = format!("{name}: expected an (N,) {dtype} array");
-    let arr: PyReadonlyArrayDyn<'_, T> =
-        obj.extract().map_err(|_| PyValueError::new_err(format!("{expected}, got {}", describe(obj))))?;
-    if arr.ndim() != 1 {
-        return Err(PyValueError::new_err(format!("{expected}, got {}", shape_text(arr.shape()))));
-    }
-    Ok(arr.as_array().iter().copied().collect())
-}
-
-fn check_indices<const K: usize>(name: &str, indices: &[[u32; K]], vertex_count: usize) -> PyResult<()> {
-    if let Some((row, bad)) = indices
-        .iter()
-        .enumerate()
-        .find_map(|(r, ix)| ix.iter().find(|&&i| i as usize >= vertex_count).map(|&i| (r, i)))
-    {
-        return Err(PyValueError::new_err(format!(
-            "{name}: index {bad} in row {row} is out of range for {vertex_count} vertices"
-        )));
-    }
-    Ok(())
-}
-
-fn mesh(vertices: &Bound<'_, PyAny>, triangles: &Bound<'_, PyAny>) -> PyResult<(Vec<[f32; 3]>, Vec<[u32; 3]>)> {
-    let v = rows::<f32, 3>("vertices", "float32", vertices)?;
-    let t = rows::<u32, 3>("triangles", "uint32", triangles)?;
-    check_indices("triangles", &t, v.len())?;
+/// The body mesh every query takes: (N,3) float32 vertices and (M,3) uint32 triangles whose
+/// indices are checked here, so a bad index is a ValueError rather than a panic in kdsm-core.
+fn mesh<'py>(
+    vertices: &Bound<'py, PyAny>,
+    triangles: &Bound<'py, PyAny>,
+) -> PyResult<(RowsArg<'py, f32, 3>, RowsArg<'py, u32, 3>)> {
+    let v = rows_of::<f32, 3>(vertices, "vertices")?;
+    let t = rows_of::<u32, 3>(triangles, "triangles")?;
+    check_indices(&t, v.len(), "triangles")?;
     Ok((v, t))
 }
 
-fn to_2d<'py, T: Element, const K: usize>(py: Python<'py>, data: Vec<[T; K]>) -> Bound<'py, PyArray2<T>> {
-    let n = data.len();
-    let flat: Vec<T> = data.into_iter().flatten().collect();
-    Array2::from_shape_vec((n, K), flat).expect("row-major shape").into_pyarray(py)
+/// `mesh` plus the (P,3) float32 query points, in the order the arguments come.
+#[allow(clippy::type_complexity)]
+fn mesh_and_points<'py>(
+    vertices: &Bound<'py, PyAny>,
+    triangles: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+) -> PyResult<(RowsArg<'py, f32, 3>, RowsArg<'py, u32, 3>, RowsArg<'py, f32, 3>)> {
+    let (v, t) = mesh(vertices, triangles)?;
+    Ok((v, t, rows_of::<f32, 3>(points, "points")?))
 }
 
 /// signed_distance(vertices (N,3) float32, triangles (M,3) uint32, points (P,3) float32) -> (P,) float32.
@@ -88,10 +41,11 @@ fn signed_distance<'py>(
     triangles: &Bound<'py, PyAny>,
     points: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray1<f32>>> {
-    let (v, t) = mesh(vertices, triangles)?;
-    let p = rows::<f32, 3>("points", "float32", points)?;
-    let out = py.detach(|| BodyDistance::new(&v, &t).signed_distances(&p));
-    Ok(Array1::from_vec(out).into_pyarray(py))
+    let (v, t, p) = mesh_and_points(vertices, triangles, points)?;
+    // Plain slices: the held arguments are not Send, and py.detach runs without the GIL.
+    let (v, t, p) = (&*v, &*t, &*p);
+    let out = py.detach(|| BodyDistance::new(v, t).signed_distances(p));
+    Ok(PyArray1::from_vec(py, out))
 }
 
 /// closest_points(vertices, triangles, points, max_distance=inf) ->
@@ -107,15 +61,15 @@ fn closest_points<'py>(
     points: &Bound<'py, PyAny>,
     max_distance: f32,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray2<f32>>)> {
-    let (v, t) = mesh(vertices, triangles)?;
-    let p = rows::<f32, 3>("points", "float32", points)?;
-    let found = py.detach(|| BodyDistance::new(&v, &t).closest_many(&p, max_distance));
+    let (v, t, p) = mesh_and_points(vertices, triangles, points)?;
+    let (v, t, p) = (&*v, &*t, &*p);
+    let found = py.detach(|| BodyDistance::new(v, t).closest_many(p, max_distance));
     let nan = [f32::NAN; 3];
     let point: Vec<[f32; 3]> = found.iter().map(|c| c.map_or(nan, |c| c.point)).collect();
     let bary: Vec<[f32; 3]> = found.iter().map(|c| c.map_or(nan, |c| c.bary)).collect();
     let sd: Vec<f32> = found.iter().map(|c| c.map_or(f32::INFINITY, |c| c.signed_distance)).collect();
     let tri: Vec<i64> = found.iter().map(|c| c.map_or(-1, |c| c.triangle as i64)).collect();
-    Ok((to_2d(py, point), Array1::from_vec(sd).into_pyarray(py), Array1::from_vec(tri).into_pyarray(py), to_2d(py, bary)))
+    Ok((to_numpy_rows(py, point)?, PyArray1::from_vec(py, sd), PyArray1::from_vec(py, tri), to_numpy_rows(py, bary)?))
 }
 
 /// winding_numbers(vertices (N,3) float32, triangles (M,3) uint32, points (P,3) float32) -> (P,) float64.
@@ -126,20 +80,21 @@ fn winding_numbers<'py>(
     triangles: &Bound<'py, PyAny>,
     points: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let (v, t) = mesh(vertices, triangles)?;
-    let p = rows::<f32, 3>("points", "float32", points)?;
-    let out = py.detach(|| winding::winding_numbers(&v, &t, &p));
-    Ok(Array1::from_vec(out).into_pyarray(py))
+    let (v, t, p) = mesh_and_points(vertices, triangles, points)?;
+    let (v, t, p) = (&*v, &*t, &*p);
+    let out = py.detach(|| winding::winding_numbers(v, t, p));
+    Ok(PyArray1::from_vec(py, out))
 }
 
 /// tet_quality(vertices (V,3) float32, tets (T,4) uint32) ->
 /// dict(min_dihedral_deg, max_aspect_ratio, inverted, tet_count).
 #[pyfunction]
 fn tet_quality<'py>(py: Python<'py>, vertices: &Bound<'py, PyAny>, tets: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
-    let v = rows::<f32, 3>("vertices", "float32", vertices)?;
-    let t = rows::<u32, 4>("tets", "uint32", tets)?;
-    check_indices("tets", &t, v.len())?;
-    let q = py.detach(|| quality::tet_quality(&v, &t));
+    let v = rows_of::<f32, 3>(vertices, "vertices")?;
+    let t = rows_of::<u32, 4>(tets, "tets")?;
+    check_indices(&t, v.len(), "tets")?;
+    let (v, t) = (&*v, &*t);
+    let q = py.detach(|| quality::tet_quality(v, t));
     let d = PyDict::new(py);
     d.set_item("min_dihedral_deg", q.min_dihedral_deg)?;
     d.set_item("max_aspect_ratio", q.max_aspect_ratio)?;
@@ -160,25 +115,21 @@ fn repair_inversions<'py>(
     skinned: &Bound<'py, PyAny>,
     iterations: usize,
 ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyDict>)> {
-    let r = rows::<f32, 3>("rest", "float32", rest)?;
-    let t = rows::<u32, 4>("tets", "uint32", tets)?;
-    check_indices("tets", &t, r.len())?;
-    let f = vector::<bool>("fixed", "bool", fixed)?;
-    let s = rows::<f32, 3>("skinned", "float32", skinned)?;
-    if f.len() != r.len() {
-        return Err(PyValueError::new_err(format!("fixed: expected a ({},) bool array, got ({},)", r.len(), f.len())));
-    }
-    if s.len() != r.len() {
-        return Err(PyValueError::new_err(format!("skinned: expected a ({},3) float32 array, got ({},3)", r.len(), s.len())));
-    }
+    let r = rows_of::<f32, 3>(rest, "rest")?;
+    let t = rows_of::<u32, 4>(tets, "tets")?;
+    check_indices(&t, r.len(), "tets")?;
+    let f = flat_of::<bool>(fixed, "fixed", Some(r.len()))?;
+    let s = rows_of::<f32, 3>(skinned, "skinned")?;
+    check_count("skinned", s.len(), r.len(), "rows, one per rest vertex")?;
+    let (r, t, f, s) = (&*r, &*t, &*f, &*s);
     let options = RepairOptions { iterations, ..RepairOptions::default() };
-    let (out, report) = py.detach(|| InversionRepair::new(&r, &t, &f, options).repair(&s));
+    let (out, report) = py.detach(|| InversionRepair::new(r, t, f, options).repair(s));
     let d = PyDict::new(py);
     d.set_item("inverted_before", report.inverted_before)?;
     d.set_item("inverted_after", report.inverted_after)?;
     d.set_item("iterations", report.iterations)?;
     d.set_item("cg_iterations", report.cg_iterations)?;
-    Ok((to_2d(py, out), d))
+    Ok((to_numpy_rows(py, out)?, d))
 }
 
 /// Adds this file's functions to the module.

@@ -1,13 +1,12 @@
 //! Bindings: render (software preview renderer, `kdsm_core::render`).
-use std::borrow::Cow;
-
 use kdsm_core::render::{self, Camera, RenderOptions};
-use numpy::ndarray::Array3;
 use numpy::prelude::*;
-use numpy::{PyArray3, PyReadonlyArrayDyn};
+use numpy::{PyArray1, PyArray3, PyReadonlyArrayDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+use crate::convert::{flat_or_copy, rows_or_copy};
 
 /// Adds this file's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -61,30 +60,6 @@ fn check_size(width: u32, height: u32) -> PyResult<()> {
     Ok(())
 }
 
-/// The array's data as a contiguous slice, copied only if the array is not C-contiguous.
-/// Checks the shape: `cols` is the required last dimension (`None` for 1-D arrays).
-fn rows<'a, T: numpy::Element + Copy>(
-    a: &'a PyReadonlyArrayDyn<'_, T>,
-    name: &str,
-    cols: Option<usize>,
-    expected: &str,
-) -> PyResult<Cow<'a, [T]>> {
-    let shape = a.shape();
-    let ok = match cols {
-        Some(c) => shape.len() == 2 && shape[1] == c,
-        None => shape.len() == 1,
-    };
-    if !ok {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have shape {expected}, got {shape:?}"
-        )));
-    }
-    Ok(match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
-    })
-}
-
 /// Camera framing an axis-aligned box from a 3/4 view slightly above (Y up).
 ///
 /// `bounds_min`, `bounds_max`: box corners, 3 floats each (m); pass the union over a whole
@@ -128,20 +103,12 @@ fn render_preview<'py>(
             "supersample must be in 1..=8, got {supersample}"
         )));
     }
-    let bv = rows(&body_vertices, "body_vertices", Some(3), "(N, 3)")?;
-    let bt = rows(&body_triangles, "body_triangles", Some(3), "(M, 3)")?;
-    let hp = rows(&hair_points, "hair_points", Some(3), "(P, 3)")?;
-    let so = rows(&strand_offsets, "strand_offsets", None, "(S+1,)")?;
+    // Views, or copies of strided input: the preview accepts whatever numpy slicing gives.
+    let bv = rows_or_copy::<f32, 3>(&body_vertices, "body_vertices")?;
+    let bt = rows_or_copy::<u32, 3>(&body_triangles, "body_triangles")?;
+    let hp = rows_or_copy::<f32, 3>(&hair_points, "hair_points")?;
+    let so = flat_or_copy(&strand_offsets, "strand_offsets", None)?;
     let options = RenderOptions::default().with_supersample(supersample);
-    let (bv3, bt3, hp3, so) = (
-        bv.as_chunks::<3>().0,
-        bt.as_chunks::<3>().0,
-        hp.as_chunks::<3>().0,
-        &*so,
-    );
-    let pixels = py.detach(|| render::render(&cam, bv3, bt3, hp3, so, &options));
-    let shape = (cam.height as usize, cam.width as usize, 3);
-    let image = Array3::from_shape_vec(shape, pixels)
-        .map_err(|e| PyValueError::new_err(format!("internal: image shape mismatch: {e}")))?;
-    Ok(image.into_pyarray(py))
+    let pixels = py.detach(|| render::render(&cam, &bv, &bt, &hp, &so, &options));
+    PyArray1::from_vec(py, pixels).reshape([cam.height as usize, cam.width as usize, 3])
 }

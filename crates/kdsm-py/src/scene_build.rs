@@ -1,6 +1,7 @@
 //! Bindings: scene building (implicit solids, marching tetrahedra, fur generation).
-//! Arrays are checked for dtype-compatible contiguous shapes; a wrong shape raises
-//! ValueError naming the argument. Heavy work runs with the GIL released.
+//! Arrays are typed parameters, viewed without copying by `crate::convert` (C-contiguous
+//! input only); a wrong shape raises ValueError naming the argument. Heavy work runs with the
+//! GIL released.
 use kdsm_core::geometry::implicit::{Implicit, Primitive};
 use kdsm_core::geometry::isosurface;
 use kdsm_core::hair::fur::{self, FurParams};
@@ -8,49 +9,16 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods}
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use crate::convert::{check_index_list, check_indices, contiguous, flat, rows, shape_text, to_numpy_rows};
+
 type Arr<'py, T> = PyReadonlyArrayDyn<'py, T>;
-
-fn slice_of<'a, T: numpy::Element>(a: &'a Arr<'_, T>, name: &str, expect: &str) -> PyResult<&'a [T]> {
-    a.as_slice()
-        .map_err(|_| PyValueError::new_err(format!("{name} must be a C-contiguous array of shape {expect}")))
-}
-
-/// A (N, C) array as N rows of C values.
-fn rows<'a, T: numpy::Element, const C: usize>(a: &'a Arr<'_, T>, name: &str) -> PyResult<&'a [[T; C]]> {
-    let expect = format!("(N, {C})");
-    let shape = a.shape();
-    if shape.len() != 2 || shape[1] != C {
-        return Err(PyValueError::new_err(format!("{name} must have shape {expect}, got {shape:?}")));
-    }
-    let (chunks, rest) = slice_of(a, name, &expect)?.as_chunks::<C>();
-    debug_assert!(rest.is_empty());
-    Ok(chunks)
-}
-
-/// A (N,) array with N == `len` when given.
-fn vector<'a, T: numpy::Element>(a: &'a Arr<'_, T>, name: &str, len: Option<usize>) -> PyResult<&'a [T]> {
-    let expect = match len {
-        Some(n) => format!("({n},)"),
-        None => "(N,)".to_string(),
-    };
-    let shape = a.shape();
-    if shape.len() != 1 || len.is_some_and(|n| shape[0] != n) {
-        return Err(PyValueError::new_err(format!("{name} must have shape {expect}, got {shape:?}")));
-    }
-    slice_of(a, name, &expect)
-}
-
-fn to_rows<'py, T: numpy::Element, const C: usize>(py: Python<'py>, v: Vec<[T; C]>) -> PyResult<Bound<'py, PyAny>> {
-    let n = v.len();
-    Ok(PyArray1::from_vec(py, v.into_flattened()).reshape([n, C])?.into_any())
-}
 
 /// Primitives from `kinds` (K,) uint32 (0 ellipsoid, 1 capsule, 2 round cone) and `params`
 /// (K, 8) float32: ellipsoid (cx, cy, cz, rx, ry, rz, -, -); capsule (ax, ay, az, bx, by, bz,
 /// radius, -); round cone (ax, ay, az, bx, by, bz, ra, rb). Metres.
 fn implicit_from(kinds: &Arr<'_, u32>, params: &Arr<'_, f32>, blend: f32) -> PyResult<Implicit> {
-    let params = rows::<f32, 8>(params, "params")?;
-    let kinds = vector(kinds, "kinds", Some(params.len()))?;
+    let params = rows::<f32, 8>(params, "params", "float32")?;
+    let kinds = flat(kinds, "kinds", Some(params.len()))?;
     let primitives = kinds
         .iter()
         .zip(params)
@@ -94,7 +62,7 @@ fn implicit_primitive_distances<'py>(
     points: Arr<'py, f32>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let imp = implicit_from(&kinds, &params, 0.0)?;
-    let pts = rows::<f32, 3>(&points, "points")?;
+    let pts = rows::<f32, 3>(&points, "points", "float32")?;
     let out = py.detach(|| imp.primitive_distances_many(pts));
     Ok(PyArray1::from_vec(py, out).reshape([pts.len(), imp.primitives.len()])?.into_any())
 }
@@ -109,7 +77,7 @@ fn implicit_distance<'py>(
     points: Arr<'py, f32>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let imp = implicit_from(&kinds, &params, blend)?;
-    let pts = rows::<f32, 3>(&points, "points")?;
+    let pts = rows::<f32, 3>(&points, "points", "float32")?;
     let out: Vec<f32> = py.detach(|| imp.distance_many(pts));
     Ok(PyArray1::from_vec(py, out).into_any())
 }
@@ -131,11 +99,9 @@ fn implicit_proximity_weights<'py>(
     max_influences: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     let imp = implicit_from(&kinds, &params, 0.0)?;
-    let pts = rows::<f32, 3>(&points, "points")?;
-    let bones = vector(&primitive_bone, "primitive_bone", Some(imp.primitives.len()))?;
-    if bones.iter().any(|&b| b as usize >= bone_count) {
-        return Err(PyValueError::new_err("primitive_bone: bone index >= bone_count"));
-    }
+    let pts = rows::<f32, 3>(&points, "points", "float32")?;
+    let bones = flat(&primitive_bone, "primitive_bone", Some(imp.primitives.len()))?;
+    check_index_list(bones, bone_count, "primitive_bone", "bones")?;
     if !(falloff > 0.0) || max_influences == 0 {
         return Err(PyValueError::new_err("falloff must be > 0 and max_influences >= 1"));
     }
@@ -155,30 +121,33 @@ fn marching_tetrahedra<'py>(
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let shape = values.shape().to_vec();
     if shape.len() != 3 {
-        return Err(PyValueError::new_err(format!("values must have shape (nz, ny, nx), got {shape:?}")));
+        return Err(PyValueError::new_err(format!(
+            "values: expected an (nz,ny,nx) float32 array, got {}",
+            shape_text(&shape)
+        )));
     }
-    let v = slice_of(&values, "values", "(nz, ny, nx)")?;
+    let v = contiguous(&values, "values")?;
     let dims = [shape[2], shape[1], shape[0]];
     let (verts, tris) = py.detach(|| isosurface::marching_tetrahedra(v, dims, origin, spacing));
-    Ok((to_rows(py, verts)?, to_rows(py, tris)?))
+    Ok((to_numpy_rows(py, verts)?.into_any(), to_numpy_rows(py, tris)?.into_any()))
 }
 
 /// True when `triangles` (M, 3) uint32 form a closed, edge-manifold, consistently oriented mesh.
 #[pyfunction]
 fn is_closed_manifold(py: Python<'_>, triangles: Arr<'_, u32>) -> PyResult<bool> {
-    let t = rows::<u32, 3>(&triangles, "triangles")?;
+    let t = rows::<u32, 3>(&triangles, "triangles", "uint32")?;
     Ok(py.detach(|| isosurface::is_closed_manifold(t)))
 }
 
+/// The mesh arguments of `scatter_roots` and `grow_strands`, with triangle indices checked
+/// so a bad one is a ValueError rather than a panic in kdsm-core.
 fn mesh<'a>(
     vertices: &'a Arr<'_, f32>,
     triangles: &'a Arr<'_, u32>,
 ) -> PyResult<(&'a [[f32; 3]], &'a [[u32; 3]])> {
-    let v = rows::<f32, 3>(vertices, "vertices")?;
-    let t = rows::<u32, 3>(triangles, "triangles")?;
-    if t.iter().flatten().any(|&i| i as usize >= v.len()) {
-        return Err(PyValueError::new_err("triangles: vertex index out of range"));
-    }
+    let v = rows::<f32, 3>(vertices, "vertices", "float32")?;
+    let t = rows::<u32, 3>(triangles, "triangles", "uint32")?;
+    check_indices(t, v.len(), "triangles")?;
     Ok((v, t))
 }
 
@@ -197,7 +166,7 @@ fn scatter_roots<'py>(
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let (v, t) = mesh(&vertices, &triangles)?;
     let dens = match &density {
-        Some(d) => Some(vector(d, "density", Some(v.len()))?),
+        Some(d) => Some(flat(d, "density", Some(v.len()))?),
         None => None,
     };
     if count > 0 {
@@ -211,7 +180,7 @@ fn scatter_roots<'py>(
         }
     }
     let (tri, bary) = py.detach(|| fur::scatter_roots(v, t, dens, count, seed));
-    Ok((PyArray1::from_vec(py, tri).into_any(), to_rows(py, bary)?))
+    Ok((PyArray1::from_vec(py, tri).into_any(), to_numpy_rows(py, bary)?.into_any()))
 }
 
 /// Grows strands from roots (`root_triangle` (S,) uint32, `root_bary` (S, 3) float32) on the
@@ -241,17 +210,15 @@ fn grow_strands<'py>(
     lengths: Option<Arr<'py, f32>>,
 ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
     let (v, t) = mesh(&vertices, &triangles)?;
-    let bary = rows::<f32, 3>(&root_bary, "root_bary")?;
+    let bary = rows::<f32, 3>(&root_bary, "root_bary", "float32")?;
     let s = bary.len();
-    let tri = vector(&root_triangle, "root_triangle", Some(s))?;
-    let counts = vector(&particles_per_strand, "particles_per_strand", Some(s))?;
+    let tri = flat(&root_triangle, "root_triangle", Some(s))?;
+    let counts = flat(&particles_per_strand, "particles_per_strand", Some(s))?;
     let lens = match &lengths {
-        Some(l) => Some(vector(l, "lengths", Some(s))?),
+        Some(l) => Some(flat(l, "lengths", Some(s))?),
         None => None,
     };
-    if tri.iter().any(|&x| x as usize >= t.len()) {
-        return Err(PyValueError::new_err("root_triangle: triangle index out of range"));
-    }
+    check_index_list(tri, t.len(), "root_triangle", "triangles")?;
     if counts.iter().any(|&n| n < 2) {
         return Err(PyValueError::new_err("particles_per_strand: every strand needs >= 2 particles"));
     }
@@ -260,7 +227,7 @@ fn grow_strands<'py>(
     }
     let params = FurParams { length, length_jitter, bend, comb, curl_amplitude, curl_turns, noise, seed };
     let (points, offsets) = py.detach(|| fur::grow_strands(v, t, tri, bary, counts, lens, &params));
-    Ok((to_rows(py, points)?, PyArray1::from_vec(py, offsets).into_any()))
+    Ok((to_numpy_rows(py, points)?.into_any(), PyArray1::from_vec(py, offsets).into_any()))
 }
 
 /// Per-strand lengths (count,) float32: `length * (1 + jitter * u)`, u uniform in [-1, 1) from
@@ -281,7 +248,7 @@ fn distribute_particles<'py>(
     total: usize,
     min_per_strand: u32,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let w = vector(&weights, "weights", None)?;
+    let w = flat(&weights, "weights", None)?;
     if total < w.len() * min_per_strand as usize {
         return Err(PyValueError::new_err(format!(
             "total: {total} particles cannot give {} strands {min_per_strand} each",
@@ -301,7 +268,7 @@ fn taper_widths<'py>(
     root_width: f32,
     tip_width: f32,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let off = vector(&offsets, "offsets", None)?;
+    let off = flat(&offsets, "offsets", None)?;
     if off.is_empty() || off[0] != 0 || off.windows(2).any(|w| w[1] < w[0]) {
         return Err(PyValueError::new_err("offsets must be (S+1,) non-decreasing from 0"));
     }
