@@ -53,6 +53,8 @@ pub struct BodyDistance {
     slot_positions: Vec<[[f32; 3]; 3]>,
     /// Original triangle index of each leaf slot, #T.
     slot_triangle: Vec<u32>,
+    /// Leaf slot of each original triangle, #T (inverse of `slot_triangle`).
+    triangle_slot: Vec<u32>,
     /// Edge index of each triangle's three edges, #T by 3.
     triangle_edges: Vec<[u32; 3]>,
     edge_count: usize,
@@ -286,6 +288,10 @@ impl BodyDistance {
             build_node(&mut nodes, &mut slot_triangle, 0, &centroids, &boxes);
         }
         let slot_positions = slot_triangle.iter().map(|&t| corners[t as usize]).collect();
+        let mut triangle_slot = vec![0u32; triangles.len()];
+        for (slot, &t) in slot_triangle.iter().enumerate() {
+            triangle_slot[t as usize] = slot as u32;
+        }
 
         let (face_normals, edge_normals, vertex_normals) =
             pseudonormals(vertices, triangles, &triangle_edges, edge_count);
@@ -294,6 +300,7 @@ impl BodyDistance {
             nodes,
             slot_positions,
             slot_triangle,
+            triangle_slot,
             triangle_edges,
             edge_count,
             face_normals,
@@ -348,6 +355,14 @@ impl BodyDistance {
     /// may be infinite); `None` otherwise or for an empty mesh. Points farther than
     /// `max_distance` from the whole body's box are rejected at the root.
     pub fn closest(&self, p: [f32; 3], max_distance: f32) -> Option<ClosestPoint> {
+        self.closest_near(p, max_distance, None)
+    }
+
+    /// `closest`, starting from triangle `hint` (e.g. the answer for a nearby point): the
+    /// hint's distance bounds the search from the start, so coherent queries (consecutive
+    /// particles of a strand) visit few BVH nodes. The point, distance and normal are `closest`'s (the triangle may
+    /// differ where several are equally close).
+    pub fn closest_near(&self, p: [f32; 3], max_distance: f32, hint: Option<u32>) -> Option<ClosestPoint> {
         if self.nodes.is_empty() || !(max_distance >= 0.0) {
             return None;
         }
@@ -359,6 +374,15 @@ impl BodyDistance {
         let pd = dv(p);
         let mut best_d2 = limit2;
         let mut best: Option<(u32, DVec3, [f64; 3], Feature)> = None;
+        if let Some(&slot) = hint.and_then(|t| self.triangle_slot.get(t as usize)) {
+            let [a, b, c] = self.slot_positions[slot as usize].map(dv);
+            let (q, w, f) = closest_on_triangle(pd, a, b, c);
+            let d2 = (pd - q).length_squared();
+            if d2 <= best_d2 {
+                best_d2 = d2;
+                best = Some((slot, q, w, f));
+            }
+        }
         let mut stack = [(0u32, 0f32); 64];
         let mut top = 0usize;
         let mut node = 0usize;
@@ -367,7 +391,19 @@ impl BodyDistance {
             if n.count > 0 {
                 let s = n.index as usize;
                 for slot in s..s + n.count as usize {
-                    let [a, b, c] = self.slot_positions[slot].map(dv);
+                    let t = &self.slot_positions[slot];
+                    // Cheap f32 reject by the triangle's own box before the exact f64 test.
+                    let mut box_d2 = 0f32;
+                    for k in 0..3 {
+                        let lo = t[0][k].min(t[1][k]).min(t[2][k]);
+                        let hi = t[0][k].max(t[1][k]).max(t[2][k]);
+                        let d = (lo - p[k]).max(p[k] - hi).max(0.0);
+                        box_d2 += d * d;
+                    }
+                    if box_d2 as f64 > best_d2 * (1.0 + 1e-6) {
+                        continue;
+                    }
+                    let [a, b, c] = t.map(dv);
                     let (q, w, f) = closest_on_triangle(pd, a, b, c);
                     let d2 = (pd - q).length_squared();
                     if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
@@ -704,5 +740,31 @@ pub(crate) mod tests {
             "{} triangles: build {:?}, 1M unbounded queries {:?} ({} threads), 1M closest(max 5 mm) {:?} ({near} hits), sd[0] {}",
             t.len(), build, query, rayon::current_num_threads(), bounded, sd[0]
         );
+    }
+
+    #[test]
+    fn a_hint_changes_the_speed_not_the_answer() {
+        let (v, t) = icosphere(0.5, 3);
+        let d = BodyDistance::new(&v, &t);
+        let mut seed = 99u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        for i in 0..2000 {
+            let p = [0.7 * rnd(), 0.7 * rnd(), 0.7 * rnd()];
+            let hint = Some((i * 37 % t.len()) as u32);
+            for max in [f32::INFINITY, 0.05] {
+                let a = d.closest(p, max);
+                let b = d.closest_near(p, max, hint);
+                assert_eq!(a.is_some(), b.is_some());
+                if let (Some(a), Some(b)) = (a, b) {
+                    assert!((a.signed_distance - b.signed_distance).abs() <= 1e-7);
+                    for k in 0..3 {
+                        assert!((a.normal[k] - b.normal[k]).abs() <= 1e-5);
+                    }
+                }
+            }
+        }
     }
 }

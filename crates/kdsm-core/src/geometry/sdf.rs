@@ -10,6 +10,8 @@ pub struct SurfaceSample {
     pub signed_distance: f32,
     /// Unit outward direction in which the signed distance increases at the query point.
     pub normal: [f32; 3],
+    /// A feature id (e.g. the closest triangle) to pass back as the hint of a nearby query.
+    pub hint: u32,
 }
 
 /// A signed distance field of a closed body.
@@ -18,6 +20,11 @@ pub trait SignedDistance: Sync {
     fn signed_distance(&self, p: [f32; 3]) -> f32;
     /// The sample at `p` when `|signed distance| <= max_distance`, None otherwise.
     fn sample(&self, p: [f32; 3], max_distance: f32) -> Option<SurfaceSample>;
+    /// `sample`, given the `hint` of a sample at a nearby point (same answer, found faster).
+    fn sample_near(&self, p: [f32; 3], max_distance: f32, hint: Option<u32>) -> Option<SurfaceSample> {
+        let _ = hint;
+        self.sample(p, max_distance)
+    }
 }
 
 /// A sphere of `radius` m around `center`: the analytic field used by tests.
@@ -42,7 +49,7 @@ impl SignedDistance for Sphere {
             return None;
         }
         let n = if r > 0.0 { [d[0] / r, d[1] / r, d[2] / r] } else { [0.0, 1.0, 0.0] };
-        Some(SurfaceSample { signed_distance: sd, normal: n })
+        Some(SurfaceSample { signed_distance: sd, normal: n, hint: 0 })
     }
 }
 
@@ -81,6 +88,10 @@ impl SignedDistance for super::body_distance::BodyDistance {
         super::body_distance::BodyDistance::signed_distance(self, p)
     }
     fn sample(&self, p: [f32; 3], max_distance: f32) -> Option<SurfaceSample> {
-        self.closest(p, max_distance).map(|c| SurfaceSample { signed_distance: c.signed_distance, normal: c.normal })
+        self.sample_near(p, max_distance, None)
+    }
+    fn sample_near(&self, p: [f32; 3], max_distance: f32, hint: Option<u32>) -> Option<SurfaceSample> {
+        self.closest_near(p, max_distance, hint)
+            .map(|c| SurfaceSample { signed_distance: c.signed_distance, normal: c.normal, hint: c.triangle })
     }
 }

@@ -174,6 +174,11 @@ fn sweep_strand(
     }
     out[0] = root;
     let mut last_dir = [0.0f32, 1.0, 0.0];
+    // A lower bound of the previous particle's signed distance: particle i is within l_i of
+    // it, so its distance is at least this minus l_i (the root sits on the skin).
+    let mut prev_lower = 0.0f32;
+    // The last closest triangle along this strand: the next particle's is usually nearby.
+    let mut hint = None;
     for i in a + 1..b {
         let k = i - a;
         let prev = out[k - 1];
@@ -184,14 +189,20 @@ fn sweep_strand(
             // The signed distance at the final y when a query already told it.
             let mut known = None;
             let mut moved = false;
-            for _ in 0..params.pushout_iterations {
+            let chained = prev_lower - l;
+            for it in 0..params.pushout_iterations {
+                if it == 0 && chained >= params.thickness {
+                    known = Some(chained);
+                    break;
+                }
                 let (lo, hi) = body.bounds.bounds(y);
                 if lo >= params.thickness {
                     known = Some(lo);
                     break;
                 }
                 let reach = lo.abs().max(hi.abs()) + params.thickness;
-                let Some(s) = body.distance.sample(y, reach) else { break };
+                let Some(s) = body.distance.sample_near(y, reach, hint) else { break };
+                hint = Some(s.hint);
                 if s.signed_distance >= params.thickness * 0.999 {
                     known = Some(s.signed_distance);
                     break;
@@ -202,18 +213,19 @@ fn sweep_strand(
             if moved {
                 report.pushed += 1;
             }
-            let depth = match known {
-                Some(sd) => -sd,
+            let lower = match known {
+                Some(sd) => sd,
                 None => {
                     let (lo, hi) = body.bounds.bounds(y);
                     if lo < 0.0 {
-                        body.distance.sample(y, lo.abs().max(hi.abs())).map_or(0.0, |s| -s.signed_distance)
+                        body.distance.sample_near(y, lo.abs().max(hi.abs()), hint).map_or(lo, |s| s.signed_distance)
                     } else {
-                        0.0
+                        lo
                     }
                 }
             };
-            report.max_penetration = report.max_penetration.max(depth.max(0.0) as f64);
+            report.max_penetration = report.max_penetration.max((-lower).max(0.0) as f64);
+            prev_lower = lower;
         }
         let d = sub(y, prev);
         if l > 0.0 {
