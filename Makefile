@@ -33,6 +33,7 @@ test-py: build
 
 bench: build
 	$(PY) benchmarks/kinematic.py
+	$(PY) benchmarks/bear_scale.py
 
 clean:
 	rm -rf target $(VENV) out
