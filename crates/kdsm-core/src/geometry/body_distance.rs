@@ -4,7 +4,7 @@
 //! comes from angle-weighted pseudonormals of the feature (face, edge or vertex) the
 //! closest point lies on (Bærentzen & Aanæs 2005), which is exact for closed manifold
 //! meshes. Positions are stored in f32; the triangle closest-point math runs in f64.
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 /// The closest point on the body to a query point.
@@ -159,6 +159,61 @@ fn box_distance2(p: [f32; 3], n: &Node) -> f32 {
         d2 += d * d;
     }
     d2
+}
+
+/// Squared distance from `p` to segment (a, b), f32; a zero-length segment is its point.
+#[inline]
+fn segment_distance2(p: Vec3, a: Vec3, b: Vec3) -> f32 {
+    let ab = b - a;
+    let len2 = ab.length_squared();
+    let t = if len2 > 0.0 { ((p - a).dot(ab) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (p - (a + ab * t)).length_squared()
+}
+
+/// Squared distance from `p` to the triangle in leaf slot `t`, f32, by the same Voronoi
+/// regions as `closest_on_triangle`; zero-area triangles use their edges.
+#[inline]
+fn slot_distance2(p: Vec3, t: &[[f32; 3]; 3]) -> f32 {
+    let (a, b, c) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
+    let ab = b - a;
+    let ac = c - a;
+    let n2 = ab.cross(ac).length_squared();
+    let scale2 = ab.length_squared().max(ac.length_squared()).max((c - b).length_squared());
+    if !(n2 > 1e-12 * scale2 * scale2) {
+        return segment_distance2(p, a, b).min(segment_distance2(p, b, c)).min(segment_distance2(p, c, a));
+    }
+    let ap = p - a;
+    let d1 = ab.dot(ap);
+    let d2 = ac.dot(ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return ap.length_squared();
+    }
+    let bp = p - b;
+    let d3 = ab.dot(bp);
+    let d4 = ac.dot(bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return bp.length_squared();
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return (ap - ab * (d1 / (d1 - d3))).length_squared();
+    }
+    let cp = p - c;
+    let d5 = ab.dot(cp);
+    let d6 = ac.dot(cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return cp.length_squared();
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return (ap - ac * (d2 / (d2 - d6))).length_squared();
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return (bp - (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)))).length_squared();
+    }
+    let denom = 1.0 / (va + vb + vc);
+    (ap - ab * (vb * denom) - ac * (vc * denom)).length_squared()
 }
 
 fn triangle_box(t: &[[f32; 3]; 3]) -> ([f32; 3], [f32; 3]) {
@@ -371,16 +426,16 @@ impl BodyDistance {
         if root_d2 as f64 > limit2 {
             return None;
         }
-        let pd = dv(p);
-        let mut best_d2 = limit2;
-        let mut best: Option<(u32, DVec3, [f64; 3], Feature)> = None;
+        // The search runs in f32 on squared distances only; the winner is then redone in f64
+        // for its exact point, weights and feature (the sign depends on the feature).
+        let pf = Vec3::from_array(p);
+        let mut best_d2 = if max_distance.is_finite() { max_distance * max_distance * (1.0 + 1e-6) } else { f32::INFINITY };
+        let mut best: Option<u32> = None;
         if let Some(&slot) = hint.and_then(|t| self.triangle_slot.get(t as usize)) {
-            let [a, b, c] = self.slot_positions[slot as usize].map(dv);
-            let (q, w, f) = closest_on_triangle(pd, a, b, c);
-            let d2 = (pd - q).length_squared();
+            let d2 = slot_distance2(pf, &self.slot_positions[slot as usize]);
             if d2 <= best_d2 {
                 best_d2 = d2;
-                best = Some((slot, q, w, f));
+                best = Some(slot);
             }
         }
         let mut stack = [(0u32, 0f32); 64];
@@ -392,7 +447,7 @@ impl BodyDistance {
                 let s = n.index as usize;
                 for slot in s..s + n.count as usize {
                     let t = &self.slot_positions[slot];
-                    // Cheap f32 reject by the triangle's own box before the exact f64 test.
+                    // Cheap reject by the triangle's own box before the full test.
                     let mut box_d2 = 0f32;
                     for k in 0..3 {
                         let lo = t[0][k].min(t[1][k]).min(t[2][k]);
@@ -400,26 +455,24 @@ impl BodyDistance {
                         let d = (lo - p[k]).max(p[k] - hi).max(0.0);
                         box_d2 += d * d;
                     }
-                    if box_d2 as f64 > best_d2 * (1.0 + 1e-6) {
+                    if box_d2 > best_d2 {
                         continue;
                     }
-                    let [a, b, c] = t.map(dv);
-                    let (q, w, f) = closest_on_triangle(pd, a, b, c);
-                    let d2 = (pd - q).length_squared();
+                    let d2 = slot_distance2(pf, t);
                     if d2 < best_d2 || (best.is_none() && d2 <= best_d2) {
                         best_d2 = d2;
-                        best = Some((slot as u32, q, w, f));
+                        best = Some(slot as u32);
                     }
                 }
             } else {
                 let (l, r) = (node + 1, n.index as usize);
                 let (dl, dr) = (box_distance2(p, &self.nodes[l]), box_distance2(p, &self.nodes[r]));
                 let (near, dn, far, df) = if dl <= dr { (l, dl, r, dr) } else { (r, dr, l, dl) };
-                if (df as f64) <= best_d2 {
+                if df <= best_d2 {
                     stack[top] = (far as u32, df);
                     top += 1;
                 }
-                if (dn as f64) <= best_d2 {
+                if dn <= best_d2 {
                     node = near;
                     continue;
                 }
@@ -427,10 +480,15 @@ impl BodyDistance {
             // Pop the next subtree still closer than the best so far.
             loop {
                 if top == 0 {
-                    return best.map(|(slot, q, w, f)| self.finish(pd, slot, q, w, f));
+                    return best.map(|slot| {
+                        let pd = dv(p);
+                        let [a, b, c] = self.slot_positions[slot as usize].map(dv);
+                        let (q, w, f) = closest_on_triangle(pd, a, b, c);
+                        self.finish(pd, slot, q, w, f)
+                    });
                 }
                 top -= 1;
-                if (stack[top].1 as f64) <= best_d2 {
+                if stack[top].1 <= best_d2 {
                     node = stack[top].0 as usize;
                     break;
                 }
@@ -766,5 +824,30 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    /// Instruction-count benchmark (run under callgrind): queries 1 cm off an icosphere.
+    #[test]
+    #[ignore]
+    fn bench_near_surface_queries() {
+        let (v, t) = icosphere(0.5, 5);
+        let d = BodyDistance::new(&v, &t);
+        let mut seed = 5u64;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 33) as f32 / (1u64 << 31) as f32) * 2.0 - 1.0
+        };
+        let mut acc = 0.0f64;
+        for _ in 0..20000 {
+            let dir = DVec3::new(rnd() as f64, rnd() as f64, rnd() as f64).normalize_or_zero();
+            let p = fv(dir * (0.5 + 0.01 * rnd() as f64));
+            // A strand-like neighbour 2 mm away, queried with the first answer as its hint.
+            let q = fv(dir * (0.502 + 0.01 * rnd() as f64));
+            let a = d.closest(p, f32::INFINITY);
+            let hint = a.map(|c| c.triangle);
+            acc += a.map_or(0.0, |c| c.signed_distance as f64);
+            acc += d.closest_near(q, f32::INFINITY, hint).map_or(0.0, |c| c.signed_distance as f64);
+        }
+        assert!(acc.is_finite());
     }
 }
