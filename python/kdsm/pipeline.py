@@ -150,6 +150,13 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     thickness = options.thickness if options.thickness is not None else 1e-3 * size
     cell = options.cell_size if options.cell_size is not None else kdsm_cell_size
 
+    from kdsm import dynamics as dyn
+
+    dyn_cfg = dyn.config(body.extras)
+    if dyn_cfg is not None and any(b != a + 1 for a, b in zip(frames, frames[1:])):
+        raise KdsmError("frames: a dynamic run is sequential in time and needs consecutive frames in order")
+    hair_sim = None
+
     timer = _Timer()
     with timer.stage("build_kdsm"):
         kdsm, embedding = build_kdsm(body, groom, cell_size=cell)
@@ -168,7 +175,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
             "body_triangles": int(body.triangles.shape[0]),
         },
         "kdsm": {"cell_size": kdsm.cell_size, "quality": kdsm.quality, "held_vertices": int(kdsm.fixed.sum())},
-        "settings": {"thickness": thickness, "fps": body.fps, "repair": options.repair},
+        "settings": {"thickness": thickness, "fps": body.fps, "repair": options.repair,
+                     "hair_mode": "kinematic" if dyn_cfg is None else f"{dyn_cfg['mode']} (sequential in time)"},
         "time_s": {"build_kdsm": timer.times["build_kdsm"]},
         "frames": [],
     }
@@ -202,8 +210,18 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
                 with t.stage("kinematic"):
                     hair, report = kinematic_step(sk.vertices, kdsm, embedding, groom, body_vertices, body,
                                                   thickness=thickness, rest_lengths=rest_lengths)
+                dyn_report = None
+                if dyn_cfg is not None:
+                    # Sequential: the kinematic hair is the target; the state carries over.
+                    with t.stage("dynamics"):
+                        if hair_sim is None:
+                            hair_sim = dyn.DynamicHair(groom, dyn_cfg, hair)
+                            dyn_report = {"active_strands": 0, "substeps": 0, "max_penetration": 0.0}
+                        else:
+                            hair, dyn_report = hair_sim.step(f, hair, 1.0 / body.fps, body_vertices, body.triangles,
+                                                             thickness)
                 if not np.isfinite(hair).all():
-                    raise KdsmError(f"frame {f}: the kinematic step produced non-finite positions")
+                    raise KdsmError(f"frame {f}: the hair step produced non-finite positions")
                 with t.stage("write_usd"):
                     writer.add_frame(f, body_vertices, hair, sk.vertices)
                 if mp4 is not None:
@@ -222,6 +240,12 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
                     "inverted_tets_skinned": sk.inverted_skinned,
                     "inverted_tets_repaired": sk.inverted_repaired,
                 })
+                if dyn_report is not None:
+                    stats["frames"][-1].update({
+                        "active_strands": int(dyn_report["active_strands"]),
+                        "substeps": int(dyn_report["substeps"]),
+                        "collision_depth_corrected": float(dyn_report["max_penetration"]),
+                    })
                 progress.advance(i + 1, f"length err {report.max_length_error:.1e}")
         except BaseException:
             writer.abort()

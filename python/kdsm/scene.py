@@ -40,7 +40,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple, bool]]] = {
     "output": {"dir": (str, False), "preview": (bool, False), "preview_pngs": (int, False),
                "width": (int, False), "height": (int, False)},
 }
-_HAIR_MODES = ("kinematic",)
+_HAIR_MODES = ("kinematic", "strands")
 
 
 @dataclass

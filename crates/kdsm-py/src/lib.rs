@@ -4,6 +4,7 @@ use pyo3::prelude::*;
 
 mod convert;
 mod core;
+mod dynamics;
 mod geometry;
 mod render;
 mod scene_build;
@@ -12,6 +13,7 @@ mod scene_build;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     core::register(m)?;
+    dynamics::register(m)?;
     geometry::register(m)?;
     scene_build::register(m)?;
     render::register(m)?;

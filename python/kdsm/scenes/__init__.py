@@ -28,14 +28,16 @@ class SceneSpec:
 
 
 def _builders():
-    from kdsm.scenes import bear, mohawk
+    from kdsm.scenes import bear, carpet, mohawk
 
-    return {"mohawk": mohawk.build, "bear": bear.build}
+    return {"mohawk": mohawk.build, "bear": bear.build, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive}
 
 
 _DESCRIPTIONS = {
     "mohawk": "head and neck turning and nodding, 1,263 mohawk strands / 15,784 particles (2 s)",
     "bear": "quadruped trotting, fur over the body: 540,078 strands / 20,885,989 particles at --scale 1",
+    "carpet": "dynamic: 2,145 upright strands / 113,693 particles brushed by a rod, every hair simulated",
+    "carpet-adaptive": "dynamic: the carpet with at most 150 hairs simulated at once (adaptive activation)",
 }
 
 
