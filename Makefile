@@ -33,6 +33,7 @@ test-py: build
 
 bench: build
 	$(PY) benchmarks/kinematic.py
+	$(PY) benchmarks/dynamics.py
 
 clean:
 	rm -rf target $(VENV) out

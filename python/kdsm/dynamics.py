@@ -67,7 +67,6 @@ def _structure(groom: Groom, cfg: dict, seed: int = 0):
     if cfg["clump_fraction"] > 0 and cfg["clump_k"] > 0:
         step = max(1, int(round(1.0 / cfg["clump_fraction"])))
         c = np.arange(step // 2, s, step)
-        c = c[kinds[c] != 2] if False else c
         clump = nearest(c)
         clump[kinds != 2] = -1
     return kinds, guide, clump
