@@ -22,7 +22,7 @@ def both(mohawk_scene, bear_scene):
 
 
 def test_names_and_unknown_name():
-    assert scenes.names() == ["mohawk", "bear"]
+    assert scenes.names()[:2] == ["mohawk", "bear"]  # dynamic scenes follow
     with pytest.raises(KeyError, match="mohawk"):
         scenes.build("dragon")
 

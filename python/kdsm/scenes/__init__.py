@@ -28,15 +28,17 @@ class SceneSpec:
 
 
 def _builders():
-    from kdsm.scenes import bear, carpet, mohawk
+    from kdsm.scenes import bear, carpet, mohawk, mohawk_dynamic
 
-    return {"mohawk": mohawk.build, "bear": bear.build, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive}
+    return {"mohawk": mohawk.build, "bear": bear.build, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive,
+            "mohawk-dynamic": mohawk_dynamic.build}
 
 
 _DESCRIPTIONS = {
     "mohawk": "head and neck turning and nodding, 1,263 mohawk strands / 15,784 particles (2 s)",
     "bear": "quadruped trotting, fur over the body: 540,078 strands / 20,885,989 particles at --scale 1",
     "carpet": "dynamic: 2,145 upright strands / 113,693 particles brushed by a rod, every hair simulated",
+    "mohawk-dynamic": "dynamic: the mohawk's hairs simulated, with shape preserving guides and soft constraints",
     "carpet-adaptive": "dynamic: the carpet with at most 150 hairs simulated at once (adaptive activation)",
 }
 
