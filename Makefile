@@ -34,6 +34,7 @@ test-py: build
 bench: build
 	$(PY) benchmarks/kinematic.py
 	$(PY) benchmarks/bear_scale.py
+	$(PY) benchmarks/dynamics.py
 
 clean:
 	rm -rf target $(VENV) out

@@ -128,24 +128,60 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None):
     return body_vertices, hair, sk.vertices, stats
 
 
-def run_frame(ctx: FrameContext, run_dir: str | os.PathLike, frame: int) -> dict:
-    """Computes `frame` and writes its files into `run_dir/frames`; returns its stats.
-    The unit of work of every executor (serial, local pool, Dask)."""
+def write_frame(ctx: FrameContext, run_dir: Path, frame: int, body_vertices, hair, kdsm_vertices, stats: dict,
+                timer: _Timer) -> dict:
+    """Writes a computed frame's layer, preview and (last) stats into `run_dir/frames`."""
     from kdsm.io.usd import write_frame_layer
 
-    run_dir = Path(run_dir)
-    t = _Timer()
-    body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, frame, t)
-    with t.stage("write_usd"):
+    with timer.stage("write_usd"):
         write_frame_layer(frame_layer_path(run_dir, frame), frame, body_vertices=body_vertices, hair_points=hair,
                           widths=ctx.groom.widths, kdsm_vertices=kdsm_vertices)
     if ctx.camera is not None:
         from kdsm import preview
 
-        with t.stage("preview"):
+        with timer.stage("preview"):
             image = preview.render_frame(ctx.camera, body_vertices, ctx.body.triangles, hair,
                                          ctx.groom.strand_offsets)
             preview.write_png(frame_png_path(run_dir, frame), image)
-    stats["time_s"] = t.times
+    stats["time_s"] = timer.times
     write_json(frame_stats_path(run_dir, frame), stats)
     return stats
+
+
+def run_frame(ctx: FrameContext, run_dir: str | os.PathLike, frame: int) -> dict:
+    """Computes `frame` and writes its files into `run_dir/frames`; returns its stats.
+    The unit of work of every executor (serial, local pool, Dask)."""
+    t = _Timer()
+    body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, frame, t)
+    return write_frame(ctx, Path(run_dir), frame, body_vertices, hair, kdsm_vertices, stats, t)
+
+
+def run_dynamic_frames(ctx: FrameContext, run_dir: str | os.PathLike, frames: list[int], cfg: dict,
+                       on_done=None) -> list[dict]:
+    """A time-dependent run: the frames in order in this process, each frame's kinematic hair
+    the target of the hair simulation, whose state carries to the next frame."""
+    from kdsm import dynamics
+
+    sim = None
+    out = []
+    for f in frames:
+        t = _Timer()
+        body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, f, t)
+        with t.stage("dynamics"):
+            if sim is None:
+                sim = dynamics.DynamicHair(ctx.groom, cfg, hair)
+                report = {"active_strands": 0, "substeps": 0, "max_penetration": 0.0}
+            else:
+                hair, report = sim.step(f, hair, 1.0 / ctx.body.fps, body_vertices, ctx.body.triangles,
+                                        ctx.thickness)
+        if not np.isfinite(hair).all():
+            raise KdsmError(f"frame {f}: the hair simulation produced non-finite positions")
+        stats.update({
+            "active_strands": int(report["active_strands"]),
+            "substeps": int(report["substeps"]),
+            "collision_depth_corrected": float(report["max_penetration"]),
+        })
+        out.append(write_frame(ctx, Path(run_dir), f, body_vertices, hair, kdsm_vertices, stats, t))
+        if on_done is not None:
+            on_done(out[-1])
+    return out

@@ -29,7 +29,7 @@ import numpy as np
 from kdsm.body import Body
 from kdsm.errors import KdsmError
 from kdsm.frames import (FrameContext, frame_layer_path, frame_png_path, frame_stats_path, is_complete,
-                         write_json)
+                         run_dynamic_frames, write_json)
 from kdsm.groom import Groom
 from kdsm.kinematic import skin_body
 from kdsm.tetmesh import build_kdsm
@@ -181,6 +181,13 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     if bad:
         raise KdsmError(f"frames: frame {bad[0]} is outside the animation (0..{body.frame_count - 1})")
     frames = sorted(set(frames))
+    from kdsm import dynamics
+
+    dyn_cfg = dynamics.config(body.extras)
+    if dyn_cfg is not None:
+        options.mode = str(dyn_cfg["mode"])
+        if any(b != a + 1 for a, b in zip(frames, frames[1:])):
+            raise KdsmError("frames: a dynamic run is sequential in time and needs consecutive frames")
     size = body.size()
     thickness = options.thickness if options.thickness is not None else 1e-3 * size
     cell = options.cell_size if options.cell_size is not None else kdsm_cell_size
@@ -199,6 +206,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     identity = _identity(name, body, groom, kdsm.cell_size, thickness, options)
     todo_all = frames
     workers = options.workers if options.workers is not None else default_workers(groom.particle_count, len(todo_all))
+    if dyn_cfg is not None and options.workers is None:
+        workers = 1
     _check_mode(options, workers)
     _prepare_run_dir(run_dir, identity, options.overwrite)
     rest_path = run_dir / "rest.usdc"
@@ -206,7 +215,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
         write_rest_layer(rest_path, body_vertices=body.rest_vertices, triangles=body.triangles,
                          hair_points=groom.points, strand_offsets=groom.strand_offsets, widths=groom.widths,
                          kdsm_vertices=kdsm.vertices, tets=kdsm.tets)
-    todo = [f for f in frames if not is_complete(run_dir, f)]
+    # A time-dependent run keeps no simulation state between runs: it always starts over.
+    todo = frames if dyn_cfg is not None else [f for f in frames if not is_complete(run_dir, f)]
     if len(todo) < len(frames):
         log.warning("%s: resuming, %d of %d frames already complete", run_dir, len(frames) - len(todo), len(frames))
     progress = _progress(len(frames), name)
@@ -217,8 +227,11 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
         progress.advance(count[0], f"length err {stats['max_length_error']:.1e}")
 
     try:
-        run_frames(ctx, run_dir, todo, workers=min(workers, max(len(todo), 1)), scheduler=options.scheduler,
-                   on_done=on_done)
+        if dyn_cfg is not None:
+            run_dynamic_frames(ctx, run_dir, todo, dyn_cfg, on_done)
+        else:
+            run_frames(ctx, run_dir, todo, workers=min(workers, max(len(todo), 1)), scheduler=options.scheduler,
+                       on_done=on_done)
     finally:
         progress.close()
 
@@ -239,7 +252,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
         },
         "kdsm": {"cell_size": kdsm.cell_size, "quality": kdsm.quality, "held_vertices": int(kdsm.fixed.sum())},
         "settings": {"thickness": thickness, "fps": body.fps, "repair": options.repair, "workers": workers,
-                     "scheduler": options.scheduler},
+                     "scheduler": options.scheduler,
+                     "hair_mode": "kinematic" if dyn_cfg is None else f"{options.mode} (sequential in time)"},
         "time_s": {"build_kdsm": build_s},
         "frames": per_frame,
     }
