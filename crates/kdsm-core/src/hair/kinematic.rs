@@ -190,6 +190,8 @@ fn sweep_strand(
             let mut known = None;
             let mut moved = false;
             let chained = prev_lower - l;
+            // The outermost position tried, for a crease where the pushes do not converge.
+            let mut best: Option<([f32; 3], f32)> = None;
             for it in 0..params.pushout_iterations {
                 if it == 0 && chained >= params.thickness {
                     known = Some(chained);
@@ -207,6 +209,9 @@ fn sweep_strand(
                     known = Some(s.signed_distance);
                     break;
                 }
+                if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
+                    best = Some((y, s.signed_distance));
+                }
                 y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
                 moved = true;
             }
@@ -217,10 +222,17 @@ fn sweep_strand(
                 Some(sd) => sd,
                 None => {
                     let (lo, hi) = body.bounds.bounds(y);
-                    if lo < 0.0 {
+                    let last = if lo < 0.0 {
                         body.distance.sample_near(y, lo.abs().max(hi.abs()), hint).map_or(lo, |s| s.signed_distance)
                     } else {
                         lo
+                    };
+                    match best {
+                        Some((b, sd)) if sd > last => {
+                            y = b;
+                            sd
+                        }
+                        _ => last,
                     }
                 }
             };
