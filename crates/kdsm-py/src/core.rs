@@ -237,7 +237,7 @@ fn kinematic_step<'py>(
             return kinematic::kinematic_step(v, t, &strands, r, None, &params, &mut out);
         }
         let distance = BodyDistance::new(bv, bt);
-        let (lo, hi) = bounds_of(bv);
+        let (lo, hi) = kdsm_core::geometry::bounds(bv);
         let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
         // Finer cells skip more particles but cost more exact queries at the band: scale
         // the grid with the particle count (16 to 256 cells along the longest axis).
@@ -251,18 +251,6 @@ fn kinematic_step<'py>(
     d.set_item("max_penetration", report.max_penetration)?;
     d.set_item("pushed", report.pushed)?;
     Ok((to_numpy_rows(py, out)?, d).into_pyobject(py)?.into_any())
-}
-
-fn bounds_of(v: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    for p in v {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    (lo, hi)
 }
 
 /// Adds this file's functions to the module.

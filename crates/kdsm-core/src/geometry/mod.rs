@@ -7,3 +7,19 @@ pub mod sdf_grid;
 pub mod tet;
 pub mod tet_locator;
 pub mod winding;
+
+/// Axis-aligned bounds (lowest, highest corner) of `points` (#N by 3, m); (0, 0) when empty.
+pub fn bounds(points: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {
+    if points.is_empty() {
+        return ([0.0; 3], [0.0; 3]);
+    }
+    let mut lo = [f32::INFINITY; 3];
+    let mut hi = [f32::NEG_INFINITY; 3];
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}

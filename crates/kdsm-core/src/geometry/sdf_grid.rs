@@ -40,18 +40,7 @@ impl DistanceBounds {
         margin: f32,
         cell: f32,
     ) -> DistanceBounds {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for v in vertices {
-            for k in 0..3 {
-                lo[k] = lo[k].min(v[k]);
-                hi[k] = hi[k].max(v[k]);
-            }
-        }
-        if vertices.is_empty() {
-            lo = [0.0; 3];
-            hi = [0.0; 3];
-        }
+        let (lo, hi) = super::bounds(vertices);
         let mut cell = cell.max(1e-6);
         let margin = margin.max(2.0 * cell);
         for k in 0..3 {

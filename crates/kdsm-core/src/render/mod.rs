@@ -140,18 +140,7 @@ fn hair_width(options: &RenderOptions, view: &camera::View, grid: &TileGrid, ss:
 
 /// Background gradient end colours, sanitised.
 fn background(options: &RenderOptions) -> (Vec3, Vec3) {
-    let finite = |c: [f32; 3]| {
-        let v = Vec3::from(c);
-        if v.is_finite() {
-            v.max(Vec3::ZERO)
-        } else {
-            Vec3::ZERO
-        }
-    };
-    (
-        finite(options.background_top),
-        finite(options.background_bottom),
-    )
+    (shading::sanitized_color(options.background_top), shading::sanitized_color(options.background_bottom))
 }
 
 #[cfg(test)]

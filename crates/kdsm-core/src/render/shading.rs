@@ -19,17 +19,20 @@ pub(crate) struct Shading {
     pub spec_strength: f32,
 }
 
+/// A linear RGB colour made safe to shade with: negative channels clamp to 0, non-finite to black.
+pub(crate) fn sanitized_color(c: [f32; 3]) -> Vec3 {
+    let v = Vec3::from(c);
+    if v.is_finite() {
+        v.max(Vec3::ZERO)
+    } else {
+        Vec3::ZERO
+    }
+}
+
 impl Shading {
     /// Resolves `options`; non-finite inputs fall back to safe values.
     pub fn new(options: &RenderOptions) -> Self {
-        let finite = |c: [f32; 3]| {
-            let v = Vec3::from(c);
-            if v.is_finite() {
-                v.max(Vec3::ZERO)
-            } else {
-                Vec3::ZERO
-            }
-        };
+        let finite = sanitized_color;
         let light_dir = Vec3::from(options.light_direction)
             .try_normalize()
             .filter(|v| v.is_finite())
