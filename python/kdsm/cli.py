@@ -111,7 +111,14 @@ def main(argv: list[str] | None = None) -> int:
             from kdsm.scene import load_scene_file
 
             sf = load_scene_file(args.scene_file)
-            spec = _build_scene(sf.builtin, sf.scale, sf.seed)
+            if sf.builtin is not None:
+                spec = _build_scene(sf.builtin, sf.scale, sf.seed)
+                builder = None
+            else:
+                from kdsm.inputs import load_inputs
+
+                spec = load_inputs(sf)
+                builder = spec.build_kdsm
             total = spec.body.frame_count
             if args.frames is not None:
                 frames = _frame_list(args.frames[0], args.frames[1], total)
@@ -122,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
             out = args.out or sf.out_dir or Path("out") / sf.path.stem
             options = RunOptions(frames=frames, cell_size=sf.cell_size, thickness=sf.thickness, repair=sf.repair,
                                  preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height)
+            if builder is not None:
+                options.extra["build_kdsm"] = builder
         stats = run(spec.name, spec.body, spec.groom, out, options, kdsm_cell_size=spec.kdsm_cell_size)
         print(_summary(stats, out))
         return 0

@@ -152,7 +152,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
 
     timer = _Timer()
     with timer.stage("build_kdsm"):
-        kdsm, embedding = build_kdsm(body, groom, cell_size=cell)
+        builder = options.extra.get("build_kdsm") or build_kdsm  # a user tet mesh replaces the lattice
+        kdsm, embedding = builder(body, groom, cell_size=cell)
     rest_lengths = groom.rest_lengths()
     log.info("KDSM: %d vertices, %d tets (cell %.4g m); %d strands, %d particles",
              kdsm.vertex_count, kdsm.tet_count, kdsm.cell_size, groom.strand_count, groom.particle_count)

@@ -9,8 +9,28 @@
     start = 0              # first frame (inclusive)
     end = 47               # last frame (inclusive)
 
+    [body]                 # instead of scene.builtin: a character from a file
+    file = "hero.glb"      # .glb/.gltf, .usd/.usda/.usdc, .obj (relative to the scene file)
+    animation = "walk"     # glTF animation name (default: the first)
+    fps = 24.0             # frames per second the animation is sampled at
+    time_start = 0.0       # seconds (default: the animation's first key)
+    time_end = 2.0         # seconds (default: its last key)
+    static = false         # accept a body without animation as one still frame
+    prim = "/Root/Body"    # USD prim to read (default: the SkelRoot, or the first Mesh)
+    scale = 1.0            # metres per file unit on top of the file's own units
+
+    [groom]
+    file = "hero_groom.usd"   # BasisCurves; or a [groom.generate] table instead
+    prim = "/Groom"
+    time = 1001.0             # time code of the reference pose
+    max_root_distance = 0.003 # m (default: 1e-2 x body size)
+    [groom.generate]          # fur grown by kdsm.generate_fur
+    strands = 2000
+    particles = 20000
+
     [kdsm]
     cell_size = 0.03       # lattice cube edge, m (default: from the body and hair)
+    tet_mesh = "cage.vtk"  # a user tet mesh (any format meshio reads) instead of the lattice
 
     [hair]
     mode = "kinematic"
@@ -41,6 +61,22 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple, bool]]] = {
                "width": (int, False), "height": (int, False)},
 }
 _HAIR_MODES = ("kinematic",)
+_NUMBER = (int, float)
+_VEC3 = "vec3"
+_SCHEMA["scene"]["builtin"] = (str, False)
+_SCHEMA["scene"]["name"] = (str, False)
+_SCHEMA["body"] = {"file": (str, True), "animation": (str, False), "fps": (_NUMBER, False),
+                   "time_start": (_NUMBER, False), "time_end": (_NUMBER, False), "static": (bool, False),
+                   "prim": (str, False), "scale": (_NUMBER, False)}
+_SCHEMA["groom"] = {"file": (str, False), "prim": (str, False), "time": (_NUMBER, False),
+                    "max_root_distance": (_NUMBER, False), "generate": (dict, False)}
+_SCHEMA["kdsm"]["tet_mesh"] = (str, False)
+_GENERATE: dict[str, tuple] = {
+    "strands": (int, True), "particles": (int, False), "length": (_NUMBER, False),
+    "length_jitter": (_NUMBER, False), "bend": (_NUMBER, False), "comb": (_VEC3, False), "curl": (_NUMBER, False),
+    "curl_turns": (_NUMBER, False), "noise": (_NUMBER, False), "root_width": (_NUMBER, False),
+    "tip_ratio": (_NUMBER, False), "seed": (int, False),
+}
 
 
 @dataclass
@@ -48,7 +84,7 @@ class SceneFile:
     """A validated scene file."""
 
     path: Path
-    builtin: str
+    builtin: str | None
     scale: float = 1.0
     seed: int = 0
     start: int | None = None
@@ -62,12 +98,97 @@ class SceneFile:
     preview_pngs: int = 4
     width: int = 1280
     height: int = 720
+    name: str | None = None
+    body: dict | None = None          # validated [body] fields, "file" resolved to a Path
+    groom: dict | None = None         # validated [groom] fields (no "generate"), "file" resolved
+    generate: dict | None = None      # validated [groom.generate] fields
+    tet_mesh: Path | None = None
 
 
 def _type_name(t) -> str:
     if isinstance(t, tuple):
         return "a number"
-    return {str: "a string", int: "an integer", bool: "true or false", float: "a number"}[t]
+    if t == _VEC3:
+        return "an array of 3 numbers"
+    return {str: "a string", int: "an integer", bool: "true or false", float: "a number", dict: "a table"}[t]
+
+
+def _type_ok(t, v) -> bool:
+    if t == _VEC3:
+        return (isinstance(v, list) and len(v) == 3
+                and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v))
+    return isinstance(v, t) and not (t in (int, (int, float)) and isinstance(v, bool))
+
+
+def _check_fields(path: Path, where: str, table: dict, schema: dict) -> None:
+    for key, v in table.items():
+        if key not in schema:
+            raise KdsmError(f"{path}: {where}.{key}: unknown field (expected one of: {', '.join(schema)})")
+        t, _ = schema[key]
+        if not _type_ok(t, v):
+            raise KdsmError(f"{path}: {where}.{key}: expected {_type_name(t)}, found {v!r}")
+    for key, (_, required) in schema.items():
+        if required and key not in table:
+            raise KdsmError(f"{path}: {where}.{key}: required field is missing")
+
+
+def _file_field(path: Path, where: str, value: str) -> Path:
+    f = path.parent / value
+    if not f.is_file():
+        raise KdsmError(f"{path}: {where}: expected an existing file, found no file at {f}")
+    return f
+
+
+def _positive(path: Path, where: str, v, *, allow_zero: bool = False) -> None:
+    import math
+
+    if v is not None and not (math.isfinite(v) and (v >= 0 if allow_zero else v > 0)):
+        raise KdsmError(f"{path}: {where}: expected a {'non-negative' if allow_zero else 'positive'} number, found {v}")
+
+
+def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
+    """Validates [body], [groom], [groom.generate] and kdsm.tet_mesh into `scene`."""
+    body, groom = data.get("body"), data.get("groom")
+    if body is not None and scene.builtin is not None:
+        raise KdsmError(f"{path}: scene.builtin: give either a built-in scene or a [body], not both")
+    if body is None:
+        if groom is not None:
+            raise KdsmError(f"{path}: groom: a [groom] needs a [body] (built-in scenes bring their own groom)")
+        return
+    b = dict(body)
+    b["file"] = _file_field(path, "body.file", body["file"])
+    for key in ("fps", "scale"):
+        _positive(path, f"body.{key}", b.get(key))
+    if b.get("time_start") is not None and b.get("time_end") is not None and b["time_end"] < b["time_start"]:
+        raise KdsmError(f"{path}: body.time_end: {b['time_end']} is before body.time_start {b['time_start']}")
+    scene.body = b
+    if groom is None:
+        raise KdsmError(f"{path}: groom: a [groom] with a file or a [groom.generate] table is required with [body]")
+    g = {k: v for k, v in groom.items() if k != "generate"}
+    gen = groom.get("generate")
+    if ("file" in g) == (gen is not None):
+        raise KdsmError(f"{path}: groom: expected exactly one of groom.file or [groom.generate], found "
+                        f"{'both' if gen is not None else 'neither'}")
+    if "file" in g:
+        g["file"] = _file_field(path, "groom.file", g["file"])
+    _positive(path, "groom.max_root_distance", g.get("max_root_distance"))
+    scene.groom = g
+    if gen is not None:
+        _check_fields(path, "groom.generate", gen, _GENERATE)
+        if gen["strands"] < 1 or gen["strands"] > 50_000_000:
+            raise KdsmError(f"{path}: groom.generate.strands: expected 1..50000000, found {gen['strands']}")
+        particles = gen.get("particles", 10 * gen["strands"])
+        if particles < 2 * gen["strands"] or particles > 500_000_000:
+            raise KdsmError(f"{path}: groom.generate.particles: expected at least 2 per strand "
+                            f"({2 * gen['strands']}) and at most 500000000, found {particles}")
+        for key in ("length", "root_width", "curl_turns"):
+            _positive(path, f"groom.generate.{key}", gen.get(key))
+        for key in ("length_jitter", "noise", "curl", "tip_ratio"):
+            _positive(path, f"groom.generate.{key}", gen.get(key), allow_zero=True)
+        if gen.get("length_jitter", 0) >= 1:
+            raise KdsmError(f"{path}: groom.generate.length_jitter: expected a fraction below 1, found "
+                            f"{gen['length_jitter']}")
+        scene.generate = dict(gen)
 
 
 def load_scene_file(path: str | Path) -> SceneFile:
@@ -88,30 +209,25 @@ def load_scene_file(path: str | Path) -> SceneFile:
             raise KdsmError(f"{path}: unknown section [{section}] (expected one of: {', '.join(_SCHEMA)})")
         if not isinstance(value, dict):
             raise KdsmError(f"{path}: {section}: expected a [{section}] table, found {type(value).__name__}")
-        for key, v in value.items():
-            if key not in _SCHEMA[section]:
-                raise KdsmError(f"{path}: {section}.{key}: unknown field (expected one of: "
-                                f"{', '.join(_SCHEMA[section])})")
-            t, _ = _SCHEMA[section][key]
-            ok = isinstance(v, t) and not (t in (int, (int, float)) and isinstance(v, bool))
-            if not ok:
-                raise KdsmError(f"{path}: {section}.{key}: expected {_type_name(t)}, found {v!r}")
-    for section, fields in _SCHEMA.items():
-        for key, (_, required) in fields.items():
-            if required and key not in data.get(section, {}):
-                raise KdsmError(f"{path}: {section}.{key}: required field is missing")
+        _check_fields(path, section, value, _SCHEMA[section])
+    if "builtin" not in data.get("scene", {}) and "body" not in data:
+        raise KdsmError(f"{path}: scene.builtin: required field is missing (or give a [body] file)")
 
     def get(section, key, default=None):
         return data.get(section, {}).get(key, default)
 
     from kdsm import scenes
 
-    scene = SceneFile(path=path, builtin=get("scene", "builtin"))
-    if scene.builtin not in scenes.names():
+    scene = SceneFile(path=path, builtin=get("scene", "builtin"), name=get("scene", "name"))
+    _inputs(path, data, scene)
+    tet = get("kdsm", "tet_mesh")
+    if tet is not None:
+        scene.tet_mesh = _file_field(path, "kdsm.tet_mesh", tet)
+    if scene.builtin is not None and scene.builtin not in scenes.names():
         raise KdsmError(f"{path}: scene.builtin: unknown scene '{scene.builtin}' "
                         f"(built-in scenes: {', '.join(scenes.names())})")
     scene.scale = float(get("scene", "scale", 1.0))
-    if not scene.scale > 0:
+    if not (scene.scale > 0 and scene.scale < float("inf")):
         raise KdsmError(f"{path}: scene.scale: expected a positive number, found {scene.scale}")
     scene.seed = int(get("scene", "seed", 0))
     scene.start = get("frames", "start")
@@ -119,7 +235,9 @@ def load_scene_file(path: str | Path) -> SceneFile:
     if scene.start is not None and scene.end is not None and scene.end < scene.start:
         raise KdsmError(f"{path}: frames.end: {scene.end} is before frames.start {scene.start}")
     cell = get("kdsm", "cell_size")
-    if cell is not None and not cell > 0:
+    if cell is not None and tet is not None:
+        raise KdsmError(f"{path}: kdsm.cell_size: give either kdsm.cell_size or kdsm.tet_mesh, not both")
+    if cell is not None and not (cell > 0 and cell < float("inf")):
         raise KdsmError(f"{path}: kdsm.cell_size: expected a positive length in metres, found {cell}")
     scene.cell_size = None if cell is None else float(cell)
     scene.repair = bool(get("kdsm", "repair", True))
@@ -127,13 +245,15 @@ def load_scene_file(path: str | Path) -> SceneFile:
     if scene.hair_mode not in _HAIR_MODES:
         raise KdsmError(f"{path}: hair.mode: expected one of {', '.join(_HAIR_MODES)}, found {scene.hair_mode!r}")
     th = get("hair", "thickness")
-    if th is not None and not th >= 0:
+    if th is not None and not (th >= 0 and th < float("inf")):
         raise KdsmError(f"{path}: hair.thickness: expected a non-negative length in metres, found {th}")
     scene.thickness = None if th is None else float(th)
     out = get("output", "dir")
     scene.out_dir = None if out is None else (path.parent / out)
     scene.preview = bool(get("output", "preview", True))
     scene.preview_pngs = int(get("output", "preview_pngs", 4))
+    if not 0 <= scene.preview_pngs <= 1000:
+        raise KdsmError(f"{path}: output.preview_pngs: expected 0..1000, found {scene.preview_pngs}")
     for key in ("width", "height"):
         v = get("output", key)
         if v is not None:
