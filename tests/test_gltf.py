@@ -1,0 +1,189 @@
+"""glTF import: round trips of the mohawk, interpolation, hierarchy, and the end-to-end run."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom
+
+import kdsm
+from kdsm import _core
+from kdsm.errors import KdsmError
+from kdsm.io.gltf import read_gltf, sample_channel, trs_matrix
+from kdsm.io.gltf_write import write_gltf
+
+from assets import FRAMES, run_frames, small_mohawk
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return small_mohawk()
+
+
+def test_indexed_glb_round_trip_is_exact(scene, tmp_path):
+    b = scene.body
+    r = read_gltf(write_gltf(tmp_path / "m.glb", b))
+    assert np.array_equal(r.rest_vertices, b.rest_vertices)
+    assert np.array_equal(r.triangles, b.triangles)
+    assert np.abs(r.skin_weights - b.skin_weights).max() < 1e-6
+    assert r.frame_count == FRAMES and r.skeleton.names == b.skeleton.names
+    assert list(r.skeleton.parents) == list(b.skeleton.parents)
+    for f in range(FRAMES):
+        assert np.abs(kdsm.skin_body(r, f) - kdsm.skin_body(b, f)).max() < 1e-6
+
+
+def test_triangle_soup_is_welded_with_a_map_back(scene, tmp_path):
+    b = scene.body
+    r = read_gltf(write_gltf(tmp_path / "soup.gltf", b, indexed=False))  # .gltf: embedded base64 buffer
+    wm = r.extras["weld_map"]
+    assert len(wm) == 3 * len(b.triangles) and len(r.rest_vertices) == len(b.rest_vertices)
+    perm = np.empty(len(b.rest_vertices), np.int64)
+    perm[b.triangles.reshape(-1)] = wm
+    assert np.array_equal(r.rest_vertices[perm], b.rest_vertices)
+    assert np.array_equal(perm[b.triangles], r.triangles)
+    assert r.extras["mesh_report"]["boundary_edges"] == 0
+
+
+def test_imported_gltf_run_matches_the_native_run(scene, tmp_path):
+    b, g = scene.body, scene.groom
+    r = read_gltf(write_gltf(tmp_path / "m.glb", b))
+    native = run_frames(b, g, range(FRAMES), cell_size=scene.kdsm_cell_size)
+    imported = run_frames(r, g, range(FRAMES), cell_size=scene.kdsm_cell_size)
+    assert np.abs(native - imported).max() <= 1e-5
+
+
+def test_resampling_at_another_frame_rate_and_step_interpolation(scene, tmp_path):
+    b = scene.body
+    r = read_gltf(write_gltf(tmp_path / "m.glb", b), fps=2 * b.fps)
+    assert r.frame_count == 2 * FRAMES - 1
+    assert np.abs(kdsm.skin_body(r, 2) - kdsm.skin_body(b, 1)).max() < 1e-6
+    s = read_gltf(write_gltf(tmp_path / "s.glb", b, interpolation="STEP"), fps=2 * b.fps)
+    assert np.abs(kdsm.skin_body(s, 3) - kdsm.skin_body(b, 1)).max() < 1e-6  # holds until the next key
+    half = read_gltf(tmp_path / "m.glb", time_start=1 / b.fps, time_end=2 / b.fps)
+    assert half.frame_count == 2 and np.abs(kdsm.skin_body(half, 0) - kdsm.skin_body(b, 1)).max() < 1e-6
+
+
+def test_sampler_interpolations():
+    times = np.array([0.0, 1.0, 3.0])
+    vals = np.array([[0.0, 0, 0], [1, 2, 0], [3, 2, 1]])
+    t = np.array([-1.0, 0.5, 1.0, 2.0, 5.0])
+    lin = sample_channel(times, vals, "LINEAR", t, False)
+    assert np.allclose(lin, [[0, 0, 0], [0.5, 1, 0], [1, 2, 0], [2, 2, 0.5], [3, 2, 1]])
+    step = sample_channel(times, vals, "STEP", t, False)
+    assert np.allclose(step, [[0, 0, 0], [0, 0, 0], [1, 2, 0], [1, 2, 0], [3, 2, 1]])
+    # CUBICSPLINE with zero tangents is the smoothstep between keys.
+    cub = np.zeros((9, 3))
+    cub[1::3] = vals
+    c = sample_channel(times, cub, "CUBICSPLINE", np.array([0.5, 2.0]), False)
+    assert np.allclose(c, [[0.5, 1, 0], [2, 2, 0.5]])
+    cub[2, 0] = 2.0  # out-tangent of key 0: slope 2 per second in x
+    c = sample_channel(times, cub, "CUBICSPLINE", np.array([0.25]), False)
+    h10 = 0.25 ** 3 - 2 * 0.25 ** 2 + 0.25
+    h01 = -2 * 0.25 ** 3 + 3 * 0.25 ** 2
+    assert np.isclose(c[0, 0], h01 * 1 + h10 * 2.0)
+    q = np.array([[0, 0, 0, 1.0], [0, np.sin(0.5), 0, np.cos(0.5)]])  # 0 and 1 rad about y
+    mid = sample_channel(np.array([0.0, 1.0]), q, "LINEAR", np.array([0.5]), True)
+    assert np.allclose(mid, [[0, np.sin(0.25), 0, np.cos(0.25)]])
+
+
+def _rigid_gltf(path, *, animated=True):
+    """A unit tetrahedron mesh on a child node (matrix) of an animated parent (TRS)."""
+    import base64
+
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], np.float32)
+    idx = np.array([0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3], np.uint16)
+    times = np.array([0.0, 1.0], np.float32)
+    rot = np.array([[0, 0, 0, 1], [0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)]], np.float32)  # 90 deg about z
+    blob = pos.tobytes() + idx.tobytes() + times.tobytes() + rot.tobytes()
+    views = [{"buffer": 0, "byteOffset": 0, "byteLength": 48}, {"buffer": 0, "byteOffset": 48, "byteLength": 24},
+             {"buffer": 0, "byteOffset": 72, "byteLength": 8}, {"buffer": 0, "byteOffset": 80, "byteLength": 32}]
+    acc = [{"bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3"},
+           {"bufferView": 1, "componentType": 5123, "count": 12, "type": "SCALAR"},
+           {"bufferView": 2, "componentType": 5126, "count": 2, "type": "SCALAR"},
+           {"bufferView": 3, "componentType": 5126, "count": 2, "type": "VEC4"}]
+    child = np.eye(4)
+    child[:3, 3] = [2, 0, 0]
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{"name": "parent", "children": [1], "translation": [0, 1, 0], "scale": [2, 2, 2]},
+                     {"name": "child", "mesh": 0, "matrix": child.T.reshape(-1).tolist()}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1}]}],
+           "accessors": acc, "bufferViews": views,
+           "buffers": [{"byteLength": len(blob),
+                        "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}]}
+    if animated:
+        doc["animations"] = [{"name": "spin", "samplers": [{"input": 2, "output": 3}],
+                              "channels": [{"sampler": 0, "target": {"node": 0, "path": "rotation"}}]}]
+    path.write_text(json.dumps(doc))
+    return path
+
+
+def test_unskinned_mesh_follows_its_animated_node_hierarchy(tmp_path):
+    body = read_gltf(_rigid_gltf(tmp_path / "rigid.gltf"), fps=4)
+    assert body.frame_count == 5
+    rest = body.rest_vertices
+    expect_rest = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]) + [2, 0, 0]
+    assert np.allclose(rest[np.argsort(rest[:, 0] + 10 * rest[:, 1] + 100 * rest[:, 2])][[0]],
+                       2 * expect_rest[[0]] + [0, 1, 0])
+    end = kdsm.skin_body(body, 4)
+    parent = trs_matrix(np.array([0, 1, 0.0]), np.array([0, 0, np.sin(np.pi / 4), np.cos(np.pi / 4)]),
+                        np.array([2, 2, 2.0]))
+    local = expect_rest[[0, 1, 2, 3]]
+    want = (parent[:3, :3] @ local.T).T + parent[:3, 3]
+    got_sorted = np.array(sorted(map(tuple, np.round(end, 4))))
+    want_sorted = np.array(sorted(map(tuple, np.round(want, 4))))
+    assert np.allclose(got_sorted, want_sorted, atol=1e-4)
+
+
+def test_static_gltf_needs_static_and_then_runs_one_frame(tmp_path):
+    path = _rigid_gltf(tmp_path / "still.gltf", animated=False)
+    with pytest.raises(KdsmError, match="no skin and no animation.*body.static = true"):
+        read_gltf(path)
+    body = read_gltf(path, static=True)
+    assert body.frame_count == 1 and np.allclose(kdsm.skin_body(body, 0), body.rest_vertices, atol=1e-6)
+
+
+def test_animation_picked_by_name_lists_the_ones_that_exist(scene, tmp_path):
+    path = write_gltf(tmp_path / "m.glb", scene.body, animation_name="nod")
+    assert read_gltf(path, animation="nod").extras["animation"] == "nod"
+    with pytest.raises(KdsmError, match=r"animation 'walk' does not exist .*'nod'"):
+        read_gltf(path, animation="walk")
+
+
+def test_kdsm_run_on_a_gltf_character_with_generated_fur(tmp_path):
+    """A 32-unit-tall character (the mohawk x 100): every default scales with the body."""
+    spec = small_mohawk()
+    write_gltf(tmp_path / "hero.glb", spec.body, indexed=False, scale=100.0)
+    (tmp_path / "shot.toml").write_text(
+        '[scene]\nname = "hero"\n[body]\nfile = "hero.glb"\n[groom.generate]\nstrands = 200\nparticles = 2000\n'
+        'length = 6.0\nseed = 3\n[output]\ndir = "run"\npreview = false\n')
+    r = subprocess.run([sys.executable, "-m", "kdsm", "run", tmp_path / "shot.toml"], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr
+    stage = Usd.Stage.Open(str(tmp_path / "run" / "scene.usdc"))
+    body = UsdGeom.Mesh(stage.GetPrimAtPath("/World/Body"))
+    hair = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Hair"))
+    tris = np.array(body.GetFaceVertexIndicesAttr().Get(), np.uint32).reshape(-1, 3)
+    counts = np.array(hair.GetCurveVertexCountsAttr().Get())
+    offsets = np.concatenate([[0], np.cumsum(counts)])
+    rest = np.array(hair.GetPointsAttr().Get(Usd.TimeCode.Default()), np.float64)
+    rest_body = np.array(body.GetPointsAttr().Get(Usd.TimeCode.Default()))
+    size = float(np.linalg.norm(rest_body.max(0) - rest_body.min(0)))
+    assert 30 < size < 60
+    first = np.ones(len(rest), bool)
+    first[offsets[:-1]] = False
+    rest_len = np.linalg.norm(np.diff(rest, axis=0), axis=1)[first[1:]]
+    samples = hair.GetPointsAttr().GetTimeSamples()
+    assert samples == [float(f) for f in range(FRAMES)]
+    for t in samples:
+        bv = np.array(body.GetPointsAttr().Get(t), np.float32)
+        hp = np.array(hair.GetPointsAttr().Get(t), np.float32)
+        assert np.isfinite(hp).all()
+        _, d, _, _ = _core.closest_points(bv, tris, np.ascontiguousarray(hp[offsets[:-1]]))
+        assert np.abs(d).max() <= 1e-3 * size
+        seg = np.linalg.norm(np.diff(hp.astype(np.float64), axis=0), axis=1)[first[1:]]
+        assert (np.abs(seg - rest_len) / rest_len).max() <= 1e-5
+        _, d, _, _ = _core.closest_points(bv, tris, hp)
+        assert d.min() >= -1e-4 * size
+    stats = json.loads((tmp_path / "run" / "stats.json").read_text())
+    assert stats["counts"]["strands"] == 200

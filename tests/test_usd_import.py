@@ -1,0 +1,88 @@
+"""USD import: UsdSkel and point-cache bodies, BasisCurves grooms, units and up axis."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pxr import Usd, UsdGeom, Vt
+
+import kdsm
+from kdsm.errors import KdsmError
+from kdsm.io.groom_bind import bind_groom
+from kdsm.io.usd_import import read_usd_body, read_usd_curves, sample_cubic
+from kdsm.io.usd_skel_write import write_curves, write_point_cache, write_usdskel
+
+from assets import FRAMES, run_frames, small_mohawk
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return small_mohawk()
+
+
+@pytest.mark.parametrize("mpu,up", [(1.0, "Y"), (0.01, "Z")])
+def test_usdskel_round_trip_run_matches_native(scene, tmp_path, mpu, up):
+    b, g = scene.body, scene.groom
+    body = read_usd_body(write_usdskel(tmp_path / "m.usda", b, meters_per_unit=mpu, up_axis=up))
+    assert np.abs(body.rest_vertices - b.rest_vertices).max() < 1e-6
+    assert body.frame_count == FRAMES and body.skeleton.names == b.skeleton.names
+    pts, off, widths = read_usd_curves(write_curves(tmp_path / "g.usda", g, meters_per_unit=mpu, up_axis=up))
+    assert np.abs(pts - g.points).max() < 1e-6 and np.array_equal(off, g.strand_offsets)
+    assert np.abs(widths - g.widths).max() < 1e-9
+    groom = bind_groom("g.usda", body, pts, off, widths)
+    native = run_frames(b, g, range(FRAMES), cell_size=scene.kdsm_cell_size)
+    imported = run_frames(body, groom, range(FRAMES), cell_size=scene.kdsm_cell_size)
+    assert np.abs(native - imported).max() <= 1e-5
+
+
+def test_point_cache_is_read_frame_by_frame(scene, tmp_path):
+    b = scene.body
+    frames = np.stack([kdsm.skin_body(b, f) for f in range(FRAMES)])
+    body = read_usd_body(write_point_cache(tmp_path / "pc.usda", b, frames, meters_per_unit=0.01, up_axis="Z"))
+    assert body.skeleton is None and body.point_cache.shape == frames.shape
+    assert np.abs(body.point_cache - frames).max() < 1e-6
+    assert np.abs(kdsm.skin_body(body, 2) - frames[2]).max() < 1e-6
+
+
+def test_point_cache_run_is_a_clear_not_supported_error(scene, tmp_path):
+    b = scene.body
+    frames = np.stack([kdsm.skin_body(b, f) for f in range(FRAMES)])
+    write_point_cache(tmp_path / "pc.usdc", b, frames)
+    (tmp_path / "s.toml").write_text('[body]\nfile = "pc.usdc"\n[groom.generate]\nstrands = 50\n')
+    r = subprocess.run([sys.executable, "-m", "kdsm", "run", tmp_path / "s.toml", "--out", tmp_path / "o"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2 and "point cache" in r.stderr and "not supported yet" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
+
+
+def test_static_usd_mesh_needs_static(scene, tmp_path):
+    from pxr import UsdGeom
+
+    path = write_point_cache(tmp_path / "still.usda", scene.body, np.zeros((0, 1, 3)))
+    with pytest.raises(KdsmError, match="static"):
+        read_usd_body(path)
+    body = read_usd_body(path, static=True)
+    assert body.frame_count == 1 and body.skin_weights.shape == (len(body.rest_vertices), 1)
+    del UsdGeom
+
+
+def test_cubic_curves_are_sampled_to_polylines(tmp_path):
+    ctrl = np.array([[0, 0, 0], [0, 1, 0], [1, 2, 0], [2, 2, 0], [3, 2, 0], [4, 3, 0], [4, 4, 0.0]])
+    pts, counts = sample_cubic(ctrl, np.array([7]), "bezier", 4)
+    assert counts.tolist() == [9]
+    assert np.allclose(pts[[0, 4, 8]], ctrl[[0, 3, 6]])  # bezier passes through every third point
+    pts, counts = sample_cubic(ctrl, np.array([7]), "catmullRom", 2)
+    assert counts.tolist() == [9] and np.allclose(pts[::2], ctrl[1:6])  # through the inner points
+    stage = Usd.Stage.CreateNew(str(tmp_path / "c.usda"))
+    c = UsdGeom.BasisCurves.Define(stage, "/Hair")
+    c.CreateTypeAttr(UsdGeom.Tokens.cubic)
+    c.CreateBasisAttr(UsdGeom.Tokens.bspline)
+    c.CreateCurveVertexCountsAttr(Vt.IntArray([7, 4]))
+    line = np.array([[0, 0, 0], [0, 1, 0], [0, 2, 0], [0, 3, 0.0]])
+    c.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.concatenate([ctrl, line]).astype(np.float32)))
+    stage.GetRootLayer().Save()
+    p, off, w = read_usd_curves(tmp_path / "c.usda", samples_per_segment=3)
+    assert off.tolist() == [0, 13, 17] and w is None
+    # No metersPerUnit authored: USD's fallback is centimetres.
+    assert np.allclose(p[13:, 0], 0) and np.allclose(np.diff(p[13:, 1]), 0.01 / 3)
+    assert np.allclose(p[[13, 16], 1], [0.01, 0.02])
