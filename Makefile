@@ -3,9 +3,12 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 RUST_SOURCES := $(shell find crates -name '*.rs' -o -name 'Cargo.toml') Cargo.toml
-PY_DEPS := "numpy>=1.26" "usd-core>=24.0" "pillow>=10" "imageio-ffmpeg>=0.5" "rich>=13" "pytest>=8" "maturin>=1.7,<2"
+PY_DEPS := "numpy>=1.26" "usd-core>=24.0" "pillow>=10" "imageio-ffmpeg>=0.5" "rich>=13" "meshio>=5.3" "pytest>=8" "maturin>=1.7,<2"
 
-.PHONY: demo test test-rust test-py bench build clean
+FUZZ_DEPS := "atheris>=2.3"
+FUZZ_SECONDS ?= 60
+
+.PHONY: demo test test-rust test-py bench build clean fuzz
 
 $(VENV)/.stamp-venv: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +33,12 @@ test-rust:
 
 test-py: build
 	$(PY) -m pytest -q tests
+
+# Bounded fuzzing of the glTF reader and the scene-file reader (atheris, libFuzzer); a crash
+# input lands in fuzz/crashes/ and belongs in fuzz/regressions/ (replayed by make test).
+fuzz: build
+	$(PY) -m pip install --quiet $(FUZZ_DEPS)
+	$(PY) fuzz/run.py --seconds $(FUZZ_SECONDS)
 
 bench: build
 	$(PY) benchmarks/kinematic.py
