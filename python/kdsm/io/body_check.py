@@ -61,6 +61,8 @@ def check_body_mesh(name: str, vertices: np.ndarray, triangles: np.ndarray) -> t
     size = float(np.linalg.norm(hi - lo))
     if not size > 0:
         raise KdsmError(f"{name}: every vertex is at the same point: the body has no size")
+    if not np.isfinite(size) or size > 1e30:
+        raise KdsmError(f"{name}: the body is {size:.3g} across: coordinates overflow single precision")
     reach = float(np.abs(v).max())
     if reach > MAX_OFFSET_RATIO * size:
         raise KdsmError(f"{name}: coordinates reach {reach:.3g} but the body is only {size:.3g} across: float32 "

@@ -24,6 +24,7 @@ from kdsm.io.gltf_file import GltfFile
 log = logging.getLogger("kdsm")
 
 MAX_FRAMES = 100_000
+MAX_NODE_FRAMES = 4_000_000  # frames x nodes: bounds the (F, nodes, 4, 4) matrices sampled
 FLOAT, UBYTE, USHORT, UINT = 5126, 5121, 5123, 5125
 
 
@@ -285,9 +286,9 @@ def _read_animation(g: GltfFile, scene: _Scene, name: str | None, fps: float,
     if not end >= start:
         raise KdsmError(f"{g.name}: animation {names[index]!r}: the time range {start:g}..{end:g} s is empty")
     frames = int(math.floor((end - start) * fps + 1e-6)) + 1
-    if frames > MAX_FRAMES:
+    if frames > MAX_FRAMES or frames * max(len(scene.nodes), 1) > MAX_NODE_FRAMES:
         raise KdsmError(f"{g.name}: animation {names[index]!r}: {end - start:g} s at {fps:g} fps is {frames} frames "
-                        f"(the limit is {MAX_FRAMES})")
+                        f"(the limit is {MAX_FRAMES}, and {MAX_NODE_FRAMES} frames x nodes)")
     t = start + np.arange(frames) / fps
     per_node: dict[int, dict[str, np.ndarray]] = {}
     for node, path, times, values, interp in decoded:
@@ -380,6 +381,10 @@ def read_gltf(path: str | Path, *, animation: str | None = None, fps: float = 24
             ibm = ibm.reshape(-1, 4, 4).transpose(0, 2, 1)
         else:
             ibm = np.tile(np.eye(4), (len(jl), 1, 1))
+        if not np.allclose(ibm[:, 3], [0, 0, 0, 1], atol=1e-6):
+            j = int(np.flatnonzero(~np.isclose(ibm[:, 3], [0, 0, 0, 1], atol=1e-6).all(axis=1))[0])
+            raise g.error(f"{sw}.inverseBindMatrices", f"matrix {j} is not affine (last row must be 0 0 0 1)")
+        ibm[:, 3] = [0, 0, 0, 1]
         det = np.linalg.det(ibm[:, :3, :3])
         scale = np.abs(ibm[:, :3, :3]).max(axis=(1, 2))
         if (np.abs(det) <= 1e-12 * np.maximum(scale, 1e-30) ** 3).any():
