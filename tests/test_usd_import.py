@@ -86,3 +86,51 @@ def test_cubic_curves_are_sampled_to_polylines(tmp_path):
     # No metersPerUnit authored: USD's fallback is centimetres.
     assert np.allclose(p[13:, 0], 0) and np.allclose(np.diff(p[13:, 1]), 0.01 / 3)
     assert np.allclose(p[[13, 16], 1], [0.01, 0.02])
+
+
+# --- USD output completeness -----------------------------------------------------------------------
+def _validation_errors(path):
+    from pxr import UsdValidation
+
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    errors = UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(str(path)))
+    return [f"{e.GetName()}: {e.GetMessage()}" for e in errors
+            if e.GetType() in (UsdValidation.ValidationErrorType.Error, UsdValidation.ValidationErrorType.Warn)]
+
+
+def test_output_stage_has_primvars_velocities_extents_and_validates(scene, tmp_path):
+    import dataclasses
+
+    g = scene.groom
+    p, s = g.particle_count, g.strand_count
+    rng = np.random.default_rng(0)
+    attrs = {"wetness": rng.random(p).astype(np.float32), "color": rng.random((p, 3)).astype(np.float32),
+             "specular": rng.random(p).astype(np.float32), "clump": np.arange(s, dtype=np.float32)}
+    groom = dataclasses.replace(g, attributes=attrs)
+    kdsm.run("m", scene.body, groom, tmp_path / "run", kdsm.RunOptions(frames=[0, 1, 2], preview=False),
+             kdsm_cell_size=scene.kdsm_cell_size)
+    path = tmp_path / "run" / "scene.usdc"
+    stage = Usd.Stage.Open(str(path))
+    hair = UsdGeom.BasisCurves(stage.GetPrimAtPath("/World/Hair"))
+    api = UsdGeom.PrimvarsAPI(hair)
+    for name in ("wetness", "specular", "displayColor"):
+        pv = api.GetPrimvar(name)
+        assert pv and pv.GetInterpolation() == UsdGeom.Tokens.vertex, name
+    assert np.allclose(np.array(api.GetPrimvar("displayColor").Get()), attrs["color"])
+    assert np.allclose(np.array(api.GetPrimvar("wetness").Get()), attrs["wetness"])
+    assert api.GetPrimvar("clump").GetInterpolation() == UsdGeom.Tokens.uniform
+    for prim in ("/World/Hair", "/World/Body", "/World/Kdsm"):
+        pb = UsdGeom.PointBased(stage.GetPrimAtPath(prim))
+        x = [np.array(pb.GetPointsAttr().Get(t), np.float64) for t in (0, 1, 2)]
+        v = [np.array(pb.GetVelocitiesAttr().Get(t), np.float64) for t in (0, 1, 2)]
+        assert pb.GetVelocitiesAttr().GetTimeSamples() == [0.0, 1.0, 2.0]
+        assert np.allclose(v[1], (x[1] - x[0]) * 24.0, atol=1e-3) and np.allclose(v[2], (x[2] - x[1]) * 24.0, atol=1e-3)
+        assert np.allclose(v[0], v[1])
+        for t in (0, 1, 2):
+            lo, hi = np.array(pb.GetExtentAttr().Get(t))
+            assert (x[t] >= lo - 1e-6).all() and (x[t] <= hi + 1e-6).all()
+    assert _validation_errors(path) == []
+
+
+def test_usdskel_asset_validates(scene, tmp_path):
+    assert _validation_errors(write_usdskel(tmp_path / "m.usda", scene.body)) == []

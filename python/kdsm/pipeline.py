@@ -178,7 +178,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
         writer = StageWriter(
             staging / "scene.usdc", body_vertices=body.rest_vertices, triangles=body.triangles,
             hair_points=groom.points, strand_offsets=groom.strand_offsets, widths=groom.widths,
-            kdsm_vertices=kdsm.vertices, tets=kdsm.tets, fps=body.fps, start=frames[0], end=frames[-1])
+            kdsm_vertices=kdsm.vertices, tets=kdsm.tets, fps=body.fps, start=frames[0], end=frames[-1],
+            primvars=groom.attributes)
         mp4 = None
         camera = None
         png_frames = set()

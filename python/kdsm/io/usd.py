@@ -34,7 +34,8 @@ class StageWriter:
     """
 
     def __init__(self, path: str | os.PathLike, *, body_vertices, triangles, hair_points, strand_offsets,
-                 widths, kdsm_vertices, tets, fps: float, start: int, end: int, meters_per_unit: float = 1.0):
+                 widths, kdsm_vertices, tets, fps: float, start: int, end: int, meters_per_unit: float = 1.0,
+                 primvars: dict | None = None, velocities: bool = True):
         self.path = Path(path)
         self._tmp = self.path.with_name(f".{self.path.stem}.{os.getpid()}.tmp{self.path.suffix}")
         layer = Sdf.Layer.CreateNew(str(self._tmp))
@@ -79,10 +80,66 @@ class StageWriter:
 
         self._stage, self._layer = stage, layer
         self._mesh, self._curves, self._tet = mesh, curves, tet
+        self._fps = float(fps)
+        self._velocities = velocities
+        self._previous: tuple[float, list[np.ndarray]] | None = None
+        self._first_velocity_pending = False
+        self._primvars: dict[str, UsdGeom.Primvar] = {}
+        self._strands = len(counts)
+        self._particles = len(hair_points)
+        for name, values in (primvars or {}).items():
+            self._write_primvar(name, values, Usd.TimeCode.Default())
 
-    def add_frame(self, time_code: float, body_vertices, hair_points, kdsm_vertices) -> None:
-        """Time samples of one frame's positions (each (n,3), same counts as the rest pose)."""
+    def _write_primvar(self, name: str, values, t) -> None:
+        """Hair primvar `name`: (P,) or (P,3) per particle (vertex), (S,) or (S,3) per strand
+        (uniform); "color"/"colour" become displayColor. Other shapes are skipped."""
+        values = np.asarray(values)
+        if values.dtype.kind not in "fiub" or values.ndim not in (1, 2) or (values.ndim == 2 and values.shape[1] != 3):
+            return
+        n = len(values)
+        if n == self._particles:
+            interp = UsdGeom.Tokens.vertex
+        elif n == self._strands:
+            interp = UsdGeom.Tokens.uniform
+        else:
+            return
+        key = "displayColor" if name in ("color", "colour") else name
+        if key not in self._primvars:
+            api = UsdGeom.PrimvarsAPI(self._curves)
+            vtype = Sdf.ValueTypeNames.Color3fArray if key == "displayColor" else (
+                Sdf.ValueTypeNames.Float3Array if values.ndim == 2 else Sdf.ValueTypeNames.FloatArray)
+            self._primvars[key] = api.CreatePrimvar(key, vtype, interp)
+        data = np.ascontiguousarray(values, np.float32)
+        arr = Vt.Vec3fArray.FromNumpy(data) if data.ndim == 2 else Vt.FloatArray.FromNumpy(data)
+        self._primvars[key].Set(arr, t)
+
+    def _write_velocities(self, t0: float, t1: float, before: list[np.ndarray], after: list[np.ndarray],
+                          at: float) -> None:
+        dt = (t1 - t0) / self._fps
+        for prim, a, b in zip((self._mesh, self._curves, self._tet), before, after):
+            v = (b.astype(np.float64) - a) / dt if dt > 0 else np.zeros_like(b)
+            attr = prim.GetVelocitiesAttr() if prim.GetVelocitiesAttr().IsAuthored() else prim.CreateVelocitiesAttr()
+            attr.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(v, np.float32)), Usd.TimeCode(at))
+
+    def add_frame(self, time_code: float, body_vertices, hair_points, kdsm_vertices, *,
+                  primvars: dict | None = None) -> None:
+        """Time samples of one frame's positions (each (n,3), same counts as the rest pose),
+        velocities (m/s, the difference from the previous frame added; the first frame gets the
+        difference to the second) and optional per-frame hair primvars (see _write_primvar)."""
         t = Usd.TimeCode(time_code)
+        for name, values in (primvars or {}).items():
+            self._write_primvar(name, values, t)
+        if self._velocities:
+            current = [np.asarray(x, np.float32) for x in (body_vertices, hair_points, kdsm_vertices)]
+            if self._previous is not None:
+                t_prev, prev = self._previous
+                self._write_velocities(t_prev, time_code, prev, current, time_code)
+                if self._first_velocity_pending:
+                    self._write_velocities(t_prev, time_code, prev, current, t_prev)
+                    self._first_velocity_pending = False
+            else:
+                self._first_velocity_pending = True
+            self._previous = (float(time_code), [c.copy() for c in current])
         self._mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(body_vertices, np.float32)), t)
         self._mesh.GetExtentAttr().Set(_extent(body_vertices), t)
         self._curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(hair_points, np.float32)), t)
@@ -92,6 +149,9 @@ class StageWriter:
 
     def close(self) -> Path:
         """Saves the stage and moves it into place."""
+        if self._velocities and self._first_velocity_pending and self._previous is not None:
+            t, prev = self._previous  # a single frame: at rest
+            self._write_velocities(t, t, prev, prev, t)
         self._layer.Save()
         del self._stage
         os.replace(self._tmp, self.path)
