@@ -44,15 +44,37 @@ def test_point_cache_is_read_frame_by_frame(scene, tmp_path):
     assert np.abs(kdsm.skin_body(body, 2) - frames[2]).max() < 1e-6
 
 
-def test_point_cache_run_is_a_clear_not_supported_error(scene, tmp_path):
+def test_point_cache_rigid_motion_carries_the_hair_rigidly(scene):
+    """KDSM skinning by triangle frames: a rigidly moving point cache moves the hair rigidly."""
+    import dataclasses
+
+    from conftest import rigid
+
+    b, g = scene.body, scene.groom
+    moves = [rigid([0.3, 1, 0.2], a, [0.05 * a, 0.0, -0.1 * a]) for a in (0.0, 0.4, 1.0)]
+    cache = np.stack([(b.rest_vertices @ m[:3, :3].T + m[:3, 3]).astype(np.float32) for m in moves])
+    body = dataclasses.replace(b, skeleton=None, skin_weights=None, joint_world=None, point_cache=cache)
+    hair = run_frames(body, g, range(3), cell_size=scene.kdsm_cell_size)
+    for m, h in zip(moves, hair):
+        want = g.points @ m[:3, :3].T + m[:3, 3]
+        assert np.abs(h - want).max() <= 1e-5 * b.size() * 10
+
+
+def test_kdsm_run_on_a_usd_point_cache(scene, tmp_path):
     b = scene.body
     frames = np.stack([kdsm.skin_body(b, f) for f in range(FRAMES)])
-    write_point_cache(tmp_path / "pc.usdc", b, frames)
-    (tmp_path / "s.toml").write_text('[body]\nfile = "pc.usdc"\n[groom.generate]\nstrands = 50\n')
+    write_point_cache(tmp_path / "pc.usdc", b, frames, meters_per_unit=0.01)
+    (tmp_path / "s.toml").write_text('[body]\nfile = "pc.usdc"\n[groom.generate]\nstrands = 80\nparticles = 640\n'
+                                     '[output]\npreview = false\n')
     r = subprocess.run([sys.executable, "-m", "kdsm", "run", tmp_path / "s.toml", "--out", tmp_path / "o"],
                        capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2 and "point cache" in r.stderr and "not supported yet" in r.stderr
-    assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
+    assert r.returncode == 0, r.stderr
+    import json
+
+    stats = json.loads((tmp_path / "o" / "stats.json").read_text())
+    assert len(stats["frames"]) == FRAMES
+    for f in stats["frames"]:
+        assert f["max_length_error"] <= 1e-5 and f["max_penetration"] <= 1e-4 * b.size()
 
 
 def test_static_usd_mesh_needs_static(scene, tmp_path):

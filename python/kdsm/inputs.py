@@ -73,11 +73,7 @@ def load_body(sf: SceneFile) -> Body:
             if key in b:
                 raise KdsmError(f"{sf.path}: body.{key}: not used for a {path.suffix} file (a static mesh)")
         body = read_mesh_body(path, static=static, fps=fps)
-    body = scale_body(body, float(b.get("scale", 1.0)))
-    if body.skin_weights is None:
-        raise KdsmError(f"{sf.path}: body.file: {path.name} is a point cache (no skeleton): KDSM skinning of "
-                        f"point-cached bodies is not supported yet; export the character with its skeleton")
-    return body
+    return scale_body(body, float(b.get("scale", 1.0)))
 
 
 def load_groom(sf: SceneFile, body: Body) -> Groom:

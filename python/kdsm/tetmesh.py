@@ -89,7 +89,7 @@ def build_kdsm(
     phi < `hold_distance` (default half a cell) are held by inversion repair.
     Returns the KDSM and the groom's embedding (None without a groom).
     """
-    if body.skin_weights is None:
+    if body.skin_weights is None and body.point_cache is None:
         raise KdsmError(f"body '{body.name}': has no skin weights (a skeleton is needed to skin the KDSM)")
     h = float(cell_size) if cell_size is not None else default_cell_size(body, groom)
     if not np.isfinite(h) or h <= 0:
@@ -109,7 +109,11 @@ def build_kdsm(
     vertices = built["vertices"]
     tets = built["tets"]
     _, tri, bary = _closest_on_body(body, vertices)
-    weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
+    if body.skin_weights is None:  # point cache: skinned by triangle frames, no LBS weights
+        weights = np.zeros((len(vertices), 0), np.float32)
+        smoothing_iterations = 0
+    else:
+        weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
     if smoothing_iterations:
         weights = _core.smooth_weights(weights, tets, smoothing_iterations, 0.5)
     kdsm = Kdsm(
@@ -153,8 +157,12 @@ def skin_kdsm(kdsm: Kdsm, body: Body, frame: int, *, repair: bool = True, repair
     """Skins the KDSM at `frame` by LBS, then relaxes the free vertices quasistatically to
     undo inverted tets (the held vertices keep their skinned position). Depends only on
     the frame's pose, so any frame computed alone equals the same frame in a sequence."""
-    matrices = body.skinning_matrices(frame)
-    skinned = _core.skin_points(kdsm.vertices, kdsm.skin_weights, matrices)
+    if body.skeleton is None and body.point_cache is not None:
+        from kdsm.point_cache import skin_by_triangle_frames
+
+        skinned = skin_by_triangle_frames(kdsm.vertices, body, frame)
+    else:
+        skinned = _core.skin_points(kdsm.vertices, kdsm.skin_weights, body.skinning_matrices(frame))
     if not repair:
         n = int(_core.tet_quality(skinned, kdsm.tets)["inverted"])
         return SkinnedKdsm(skinned, skinned, n, n)

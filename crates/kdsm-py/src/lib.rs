@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 mod convert;
 mod core;
 mod geometry;
+mod io;
 mod render;
 mod scene_build;
 
@@ -15,5 +16,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     scene_build::register(m)?;
     render::register(m)?;
+    io::register(m)?;
     Ok(())
 }

@@ -115,7 +115,7 @@ def kdsm_from_tets(body: Body, groom: Groom | None, vertices: np.ndarray, tets: 
     """
     from kdsm.tetmesh import Kdsm, embed
 
-    if body.skin_weights is None:
+    if body.skin_weights is None and body.point_cache is None:
         raise KdsmError(f"body '{body.name}': has no skin weights (a skeleton is needed to skin the KDSM)")
     v = np.ascontiguousarray(vertices, np.float32)
     t = np.ascontiguousarray(tets, np.uint32)
@@ -123,7 +123,11 @@ def kdsm_from_tets(body: Body, groom: Groom | None, vertices: np.ndarray, tets: 
     h = float(edges.mean())
     phi = _core.signed_distance(body.rest_vertices, body.triangles, v)
     _, _, tri, bary = _core.closest_points(body.rest_vertices, body.triangles, v)
-    weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
+    if body.skin_weights is None:  # point cache: skinned by triangle frames
+        weights = np.zeros((len(v), 0), np.float32)
+        smoothing_iterations = 0
+    else:
+        weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
     if smoothing_iterations:
         weights = _core.smooth_weights(weights, t, smoothing_iterations, 0.5)
     hold = 0.5 * h if hold_distance is None else float(hold_distance)

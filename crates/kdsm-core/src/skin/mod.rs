@@ -2,3 +2,4 @@
 pub mod lbs;
 pub mod repair;
 pub mod weights;
+pub mod triangle_frames;
