@@ -187,3 +187,81 @@ def test_kdsm_run_on_a_gltf_character_with_generated_fur(tmp_path):
         assert d.min() >= -1e-4 * size
     stats = json.loads((tmp_path / "run" / "stats.json").read_text())
     assert stats["counts"]["strands"] == 200
+
+
+def test_cubicspline_channels_hit_every_key(scene, tmp_path):
+    b = scene.body
+    r = read_gltf(write_gltf(tmp_path / "c.glb", b, interpolation="CUBICSPLINE"), fps=2 * b.fps)
+    for f in range(FRAMES):
+        assert np.abs(kdsm.skin_body(r, 2 * f) - kdsm.skin_body(b, f)).max() < 1e-6
+
+
+def test_joints_1_weights_1_and_renormalization(scene, tmp_path):
+    """Six joints (each original joint twice) with weights spread over both sets skin the same."""
+    import dataclasses
+
+    b = scene.body
+    sk = b.skeleton
+    six = dataclasses.replace(sk, names=sk.names + [n + "_b" for n in sk.names],
+                              parents=np.concatenate([sk.parents, sk.parents]),
+                              bind_world=np.concatenate([sk.bind_world, sk.bind_world]))
+    w = np.concatenate([0.3 * b.skin_weights, 0.7 * b.skin_weights], axis=1)
+    w *= 1.37  # rows no longer sum to 1: the reader renormalizes
+    body6 = dataclasses.replace(b, skeleton=six, skin_weights=w.astype(np.float32),
+                                joint_world=np.concatenate([b.joint_world, b.joint_world], axis=1))
+    path = write_gltf(tmp_path / "six.gltf", body6)
+    doc = json.loads(path.read_text())
+    assert "JOINTS_1" in doc["meshes"][0]["primitives"][0]["attributes"]
+    r = read_gltf(path)
+    assert r.skin_weights.shape[1] == 6 and np.allclose(r.skin_weights.sum(axis=1), 1, atol=1e-6)
+    for f in range(FRAMES):
+        assert np.abs(kdsm.skin_body(r, f) - kdsm.skin_body(b, f)).max() < 1e-5
+
+
+def test_several_primitives_are_gathered_and_welded(scene, tmp_path):
+    b = scene.body
+    path = write_gltf(tmp_path / "two.gltf", b)
+    doc = json.loads(path.read_text())
+    prim = doc["meshes"][0]["primitives"][0]
+    idx = doc["accessors"][prim["indices"]]
+    half = (idx["count"] // 6) * 3
+    second = dict(idx, count=idx["count"] - half, byteOffset=4 * half)
+    doc["accessors"][prim["indices"]] = dict(idx, count=half)
+    doc["accessors"].append(second)
+    doc["meshes"][0]["primitives"].append(dict(prim, indices=len(doc["accessors"]) - 1))
+    path.write_text(json.dumps(doc))
+    r = read_gltf(path)
+    assert len(r.extras["weld_map"]) == 2 * len(b.rest_vertices)
+    assert np.array_equal(r.rest_vertices, b.rest_vertices) and np.array_equal(r.triangles, b.triangles)
+    assert r.extras["mesh_report"]["boundary_edges"] == 0
+
+
+def test_user_tet_mesh_replaces_the_lattice(scene, tmp_path):
+    import meshio
+
+    from kdsm.io.meshes import kdsm_from_tets, read_tet_mesh
+
+    b, g = scene.body, scene.groom
+    mesh, _ = kdsm.build_kdsm(b, g, cell_size=scene.kdsm_cell_size)
+    t = mesh.tets.astype(np.int64)
+    t[::2] = t[::2][:, [1, 0, 2, 3]]  # half the tets negatively oriented: read_tet_mesh flips them
+    meshio.write(tmp_path / "cage.vtu", meshio.Mesh(mesh.vertices, [("tetra", t)]))
+    v, tets = read_tet_mesh(tmp_path / "cage.vtu")
+    assert len(tets) == mesh.tet_count
+    built = run_frames(b, g, range(FRAMES), cell_size=scene.kdsm_cell_size)
+    hold = 0.5 * scene.kdsm_cell_size  # what build_kdsm holds for this cell size
+    user = run_frames(b, g, range(FRAMES), build=lambda body, groom, cell_size=None: kdsm_from_tets(
+        body, groom, v, tets, hold_distance=hold))
+    assert np.abs(built - user).max() <= 1e-5
+    write_gltf(tmp_path / "hero.glb", b)
+    g_path = tmp_path / "groom.usda"
+    from kdsm.io.usd_skel_write import write_curves
+
+    write_curves(g_path, g)
+    (tmp_path / "s.toml").write_text('[body]\nfile = "hero.glb"\n[groom]\nfile = "groom.usda"\n[kdsm]\n'
+                                     'tet_mesh = "cage.vtu"\n[output]\npreview = false\n')
+    r = subprocess.run([sys.executable, "-m", "kdsm", "run", tmp_path / "s.toml", "--out", tmp_path / "o"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    stats = json.loads((tmp_path / "o" / "stats.json").read_text())
+    assert stats["counts"]["kdsm_tets"] == mesh.tet_count and stats["frames"][0]["outside_kdsm"] == 0

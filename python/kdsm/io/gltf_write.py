@@ -65,7 +65,7 @@ def write_gltf(path: str | Path, body: Body, *, indexed: bool = True, interpolat
     """Writes `body` (skeleton, skin weights, joint_world at body.fps) as glTF 2.0.
 
     indexed        False writes a non-indexed triangle soup (3 vertices per triangle)
-    interpolation  "LINEAR" or "STEP" for the keyed channels
+    interpolation  "LINEAR", "STEP" or "CUBICSPLINE" (zero tangents) for the keyed channels
     scale          multiplies every length (positions and translations), e.g. 100 for centimetres
     A `.glb` suffix writes the binary container, anything else a `.gltf` with a data-URI buffer.
     """
@@ -130,6 +130,8 @@ def write_gltf(path: str | Path, body: Body, *, indexed: bool = True, interpolat
     for j in range(J):
         for pth, val, kind in (("translation", t[:, j], "VEC3"), ("rotation", q[:, j], "VEC4"),
                                ("scale", s[:, j], "VEC3")):
+            if interpolation == "CUBICSPLINE":  # zero tangents: the keys exactly, smooth between
+                val = np.stack([np.zeros_like(val), val, np.zeros_like(val)], 1).reshape(-1, val.shape[-1])
             samplers.append({"input": times, "output": b.add(val.astype(np.float32), kind, 5126),
                              "interpolation": interpolation})
             channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": pth}})
