@@ -156,3 +156,29 @@ def test_output_stage_has_primvars_velocities_extents_and_validates(scene, tmp_p
 
 def test_usdskel_asset_validates(scene, tmp_path):
     assert _validation_errors(write_usdskel(tmp_path / "m.usda", scene.body)) == []
+
+
+def test_groom_primvars_travel_from_the_input_curves_to_the_output(scene, tmp_path):
+    from pxr import Sdf
+
+    from kdsm.io.gltf_write import write_gltf
+
+    g = scene.groom
+    path = write_curves(tmp_path / "g.usda", g)
+    stage = Usd.Stage.Open(str(path))
+    api = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/Groom"))
+    wet = np.linspace(0, 1, g.particle_count).astype(np.float32)
+    col = np.tile(np.float32([0.2, 0.1, 0.05]), (g.particle_count, 1))
+    api.CreatePrimvar("wetness", Sdf.ValueTypeNames.FloatArray, UsdGeom.Tokens.vertex).Set(Vt.FloatArray.FromNumpy(wet))
+    api.CreatePrimvar("displayColor", Sdf.ValueTypeNames.Color3fArray, UsdGeom.Tokens.vertex).Set(
+        Vt.Vec3fArray.FromNumpy(col))
+    stage.GetRootLayer().Save()
+    write_gltf(tmp_path / "b.glb", scene.body)
+    (tmp_path / "s.toml").write_text('[body]\nfile = "b.glb"\n[groom]\nfile = "g.usda"\n[output]\npreview = false\n')
+    r = subprocess.run([sys.executable, "-m", "kdsm", "run", tmp_path / "s.toml", "--out", tmp_path / "o", "--frames",
+                        "0:2"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    result = Usd.Stage.Open(str(tmp_path / "o" / "scene.usdc"))
+    out = UsdGeom.PrimvarsAPI(result.GetPrimAtPath("/World/Hair"))
+    assert np.allclose(np.array(out.GetPrimvar("wetness").Get()), wet)
+    assert np.allclose(np.array(out.GetPrimvar("displayColor").Get()), col)

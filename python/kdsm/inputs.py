@@ -98,11 +98,13 @@ def load_groom(sf: SceneFile, body: Body) -> Groom:
     from kdsm.io.groom_bind import bind_groom
     from kdsm.io.usd_import import read_usd_curves
 
-    points, offsets, widths = read_usd_curves(path, prim=g.get("prim"), time=g.get("time"))
+    attributes: dict = {}
+    points, offsets, widths = read_usd_curves(path, prim=g.get("prim"), time=g.get("time"), primvars=attributes)
     scale = float(sf.body.get("scale", 1.0))
     points = points * scale
     widths = None if widths is None else widths * scale
-    return bind_groom(path.name, body, points, offsets, widths, max_root_distance=g.get("max_root_distance"))
+    return bind_groom(path.name, body, points, offsets, widths, max_root_distance=g.get("max_root_distance"),
+                      attributes=attributes)
 
 
 def load_inputs(sf: SceneFile) -> Inputs:

@@ -333,12 +333,17 @@ def sample_cubic(points: np.ndarray, counts: np.ndarray, basis: str, samples: in
     return out, out_counts
 
 
+PRIMVARS = {"wetness": "wetness", "specular": "specular", "displayColor": "color"}
+
+
 def read_usd_curves(path: str | Path, *, prim: str | None = None, time: float | None = None,
-                    samples_per_segment: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+                    samples_per_segment: int = 4, primvars: dict | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Reads a groom's BasisCurves (`prim`, or every BasisCurves in the stage) at time code `time`
     (default: the authored default, else the first sample) as linear strands in metres, +Y up.
     Cubic curves are sampled to polylines. Returns (points (P,3), strand_offsets (S+1,),
-    widths (P,) metres or None)."""
+    widths (P,) metres or None). When `primvars` is a dict, the per-vertex primvars wetness,
+    specular and displayColor (as "color") of linear curves are stored in it ((P,) / (P,3))."""
     from pxr import Usd, UsdGeom
 
     name = Path(path).name
@@ -389,6 +394,16 @@ def read_usd_curves(path: str | Path, *, prim: str | None = None, time: float | 
             if w is not None:
                 w = sample_cubic(np.repeat(w[:, None], 3, 1), counts, basis, int(samples_per_segment))[0][:, 0]
             pts, counts = sampled, new_counts
+        elif primvars is not None:
+            api = UsdGeom.PrimvarsAPI(p)
+            for usd_name, key in PRIMVARS.items():
+                pv = api.GetPrimvar(usd_name)
+                if pv and pv.HasValue():
+                    v = np.array(pv.ComputeFlattened(code), np.float32)
+                    if len(v) == len(pts) and np.isfinite(v).all():
+                        primvars.setdefault(key, []).append(v)
+                    else:
+                        log.warning("%s: primvars:%s is not one finite value per point; not used", where, usd_name)
         m = conv @ _m(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(code))
         pts = pts @ m[:3, :3].T + m[:3, 3]
         if w is not None:
@@ -400,4 +415,11 @@ def read_usd_curves(path: str | Path, *, prim: str | None = None, time: float | 
     counts = np.concatenate(all_counts)
     offsets = np.concatenate([[0], np.cumsum(counts)])
     widths = np.concatenate(all_w) if have_w else None
+    if primvars is not None:
+        for key in list(primvars):
+            if len(primvars[key]) == len(prims):
+                primvars[key] = np.concatenate(primvars[key])
+            else:
+                log.warning("%s: primvars for %s on only some BasisCurves prims; not used", name, key)
+                del primvars[key]
     return np.concatenate(all_pts), offsets, widths
