@@ -265,3 +265,22 @@ def test_user_tet_mesh_replaces_the_lattice(scene, tmp_path):
     assert r.returncode == 0, r.stderr
     stats = json.loads((tmp_path / "o" / "stats.json").read_text())
     assert stats["counts"]["kdsm_tets"] == mesh.tet_count and stats["frames"][0]["outside_kdsm"] == 0
+
+
+def test_the_examples_run(tmp_path):
+    """examples/*.toml with the characters examples/make_assets.py writes (two frames each)."""
+    import shutil
+    from pathlib import Path
+
+    examples = Path(__file__).resolve().parent.parent / "examples"
+    work = tmp_path / "examples"
+    shutil.copytree(examples, work)
+    r = subprocess.run([sys.executable, work / "make_assets.py", work], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    tomls = sorted(work.glob("*.toml"))
+    assert len(tomls) >= 4
+    for f in tomls:
+        r = subprocess.run([sys.executable, "-m", "kdsm", "run", f, "--frames", "0:2", "--out", tmp_path / f.stem],
+                           capture_output=True, text=True, timeout=300)
+        assert r.returncode == 0, (f.name, r.stderr)
+        assert json.loads((tmp_path / f.stem / "stats.json").read_text())["frames"][1]["max_length_error"] <= 1e-5
