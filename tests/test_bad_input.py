@@ -102,7 +102,7 @@ def test_skin_joint_that_does_not_exist(tmp_path):
     doc["skins"][0]["joints"][1] = 17
     p.write_text(json.dumps(doc))
     assert_fails(tmp_path, f'[body]\nfile = "body.gltf"\n{FUR}',
-                 "body.gltf: skins[0].joints[1]: nodes 17 does not exist")
+                 "body.gltf: skins[0].joints[1]: node 17 does not exist")
 
 
 def test_node_hierarchy_cycle(tmp_path):
@@ -251,6 +251,8 @@ BAD_SCENES = {
                      "kdsm.cell_size: give either kdsm.cell_size or kdsm.tet_mesh"),
     "tet_mesh_without_tets": ('[body]\nfile = "body.glb"\n' + FUR + '[kdsm]\ntet_mesh = "surface.obj"\n',
                               "surface.obj: expected tetra cells, found triangle"),
+    "tiny_cell": ('[body]\nfile = "body.glb"\n' + FUR + '[kdsm]\ncell_size = 1e-6\n',
+                  "kdsm.cell_size: 1e-06 m makes about"),
     "time_range": ('[body]\nfile = "body.glb"\ntime_start = 2.0\ntime_end = 1.0\n' + FUR,
                    "body.time_end: 1.0 is before body.time_start 2.0"),
 }

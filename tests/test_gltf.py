@@ -284,3 +284,19 @@ def test_the_examples_run(tmp_path):
                            capture_output=True, text=True, timeout=300)
         assert r.returncode == 0, (f.name, r.stderr)
         assert json.loads((tmp_path / f.stem / "stats.json").read_text())["frames"][1]["max_length_error"] <= 1e-5
+
+
+def test_gltf_with_an_external_buffer(scene, tmp_path):
+    import base64
+
+    path = write_gltf(tmp_path / "ext.gltf", scene.body)
+    doc = json.loads(path.read_text())
+    uri = doc["buffers"][0]["uri"]
+    (tmp_path / "ext data.bin").write_bytes(base64.b64decode(uri.split(",", 1)[1]))
+    doc["buffers"][0]["uri"] = "ext%20data.bin"
+    path.write_text(json.dumps(doc))
+    r = read_gltf(path)
+    assert np.array_equal(r.rest_vertices, scene.body.rest_vertices)
+    (tmp_path / "ext data.bin").unlink()
+    with pytest.raises(KdsmError, match=r"ext.gltf: buffers\[0\].uri: buffer file not found"):
+        read_gltf(path)

@@ -112,6 +112,13 @@ def load_inputs(sf: SceneFile) -> Inputs:
     if sf.body is None:
         raise KdsmError(f"{sf.path}: body: the scene file has no [body]")
     body = load_body(sf)
+    if sf.cell_size is not None:
+        extent = body.rest_vertices.max(axis=0) - body.rest_vertices.min(axis=0)
+        cells = float(np.prod(np.maximum(extent / sf.cell_size, 1.0) + 4))
+        if cells > 5e7:
+            raise KdsmError(f"{sf.path}: kdsm.cell_size: {sf.cell_size:g} m makes about {cells:.2g} lattice cubes for a "
+                            f"body {body.size():.3g} m across; expected a cell size of at least "
+                            f"{body.size() / 300:.3g} m")
     groom = load_groom(sf, body)
     builder = None
     if sf.tet_mesh is not None:

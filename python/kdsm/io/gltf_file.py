@@ -146,7 +146,9 @@ class GltfFile:
         if isinstance(index, bool) or not isinstance(index, int):
             raise self.error(where, f"expected an index into {key}, found {index!r}")
         if not 0 <= index < len(items):
-            raise self.error(where, f"{key} {index} does not exist ({len(items)} in the file)")
+            noun = {"meshes": "mesh", "accessors": "accessor", "bufferViews": "bufferView", "nodes": "node",
+                    "skins": "skin", "scenes": "scene", "animations": "animation"}.get(key, key)
+            raise self.error(where, f"{noun} {index} does not exist ({len(items)} in the file)")
         v = items[index]
         if not isinstance(v, dict):
             raise self.error(f"{key}[{index}]", f"expected an object, found {type(v).__name__}")
