@@ -265,3 +265,24 @@ def test_bad_scene_fields(tmp_path, case):
     text, message = BAD_SCENES[case]
     line = assert_fails(tmp_path, text, message)
     assert str(tmp_path / "shot.toml") in line or "surface.obj" in line
+
+
+def test_buffer_uri_naming_a_device_or_a_huge_length(tmp_path):
+    p = glb(tmp_path, name="body.gltf")
+    doc = json.loads(p.read_text())
+    doc["buffers"][0]["uri"] = "/dev/zero"
+    p.write_text(json.dumps(doc))
+    assert_fails(tmp_path, f'[body]\nfile = "body.gltf"\n{FUR}', "buffers[0].uri: buffer file not found: /dev/zero")
+    (tmp_path / "small.bin").write_bytes(b"\0" * 64)
+    doc["buffers"][0].update(uri="small.bin", byteLength=10 ** 15)
+    p.write_text(json.dumps(doc))
+    assert_fails(tmp_path, f'[body]\nfile = "body.gltf"\n{FUR}', "buffers[0].byteLength: 1000000000000000 bytes, but")
+
+
+@pytest.mark.parametrize("what", ["body", "groom"])
+def test_corrupt_usd_file(tmp_path, what):
+    glb(tmp_path)
+    (tmp_path / "bad.usdc").write_bytes(b"PXR-USDC" + b"\xff" * 40)
+    toml = ('[body]\nfile = "bad.usdc"\n' + FUR) if what == "body" else \
+        '[body]\nfile = "body.glb"\n[groom]\nfile = "bad.usdc"\n'
+    assert_fails(tmp_path, toml, "bad.usdc: cannot open the USD stage")

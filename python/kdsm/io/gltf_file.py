@@ -119,7 +119,10 @@ class GltfFile:
         else:
             file = self.path.parent / urllib.parse.unquote(uri)
             try:
-                data = file.read_bytes()
+                if not file.is_file():  # a device or directory could be read forever
+                    raise FileNotFoundError
+                with open(file, "rb") as fh:  # never more than the file holds, whatever byteLength says
+                    data = fh.read(min(n, file.stat().st_size))
             except FileNotFoundError:
                 raise KdsmError(f"{self.name}: {where}.uri: buffer file not found: {file}") from None
             except (OSError, ValueError) as e:

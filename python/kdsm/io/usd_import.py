@@ -118,6 +118,24 @@ def _finish(name: str, positions: np.ndarray, triangles: np.ndarray):
     return welded, weld_map, tris, report
 
 
+def _usd_errors(fn):
+    """Turns a USD runtime error (Tf.ErrorException) raised inside `fn` into one KdsmError line."""
+    import functools
+
+    @functools.wraps(fn)
+    def wrapper(path, *args, **kwargs):
+        from pxr import Tf
+
+        try:
+            return fn(path, *args, **kwargs)
+        except Tf.ErrorException as e:
+            lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+            raise KdsmError(f"{Path(path).name}: USD error: {(lines[-1] if lines else 'unknown')[:200]}") from None
+
+    return wrapper
+
+
+@_usd_errors
 def read_usd_body(path: str | Path, *, prim: str | None = None, fps: float = 24.0, time_start: float | None = None,
                   time_end: float | None = None, static: bool = False) -> Body:
     """Reads a body from a USD stage.
@@ -336,6 +354,7 @@ def sample_cubic(points: np.ndarray, counts: np.ndarray, basis: str, samples: in
 PRIMVARS = {"wetness": "wetness", "specular": "specular", "displayColor": "color"}
 
 
+@_usd_errors
 def read_usd_curves(path: str | Path, *, prim: str | None = None, time: float | None = None,
                     samples_per_segment: int = 4, primvars: dict | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
