@@ -1,11 +1,16 @@
 """Fuzz targets: bytes in, and either a result or a KdsmError out. Anything else is a bug."""
 from __future__ import annotations
 
+import logging
 import os
 import tempfile
 from pathlib import Path
 
 from kdsm.errors import KdsmError
+
+# Repairs log warnings; the fuzzer wants only crashes.
+logging.getLogger("kdsm").addHandler(logging.NullHandler())
+logging.getLogger("kdsm").propagate = False
 
 _DIR = Path(tempfile.mkdtemp(prefix="kdsm-fuzz-"))
 
