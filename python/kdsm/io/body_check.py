@@ -99,19 +99,28 @@ def check_body_mesh(name: str, vertices: np.ndarray, triangles: np.ndarray) -> t
     return np.ascontiguousarray(t, np.uint32), report
 
 
+def dense_weights(n: int, joints: int, rows: np.ndarray, cols: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """(n, joints) float32 with values summed at (rows, cols): sparse influences made dense
+    without a float64 copy of the whole matrix."""
+    dense = np.zeros((n, joints), np.float32)
+    np.add.at(dense, (np.asarray(rows, np.int64), np.asarray(cols, np.int64)), np.asarray(values, np.float32))
+    return dense
+
+
 def check_weights(name: str, weights: np.ndarray) -> np.ndarray:
     """Dense LBS weights (N,J): negative entries clamped to 0 and rows renormalized to sum 1;
     rows with no weight bound wholly to joint 0 (warnings in the log). Returns float32."""
-    w = np.asarray(weights, np.float64)
+    w = np.array(weights, np.float32)
     if not np.isfinite(w).all():
         raise KdsmError(f"{name}: skin weights are not finite")
     if (w < 0).any():
         log.warning("%s: %d negative skin weights clamped to 0", name, int((w < 0).sum()))
-        w = np.maximum(w, 0.0)
-    s = w.sum(axis=1)
+        np.maximum(w, 0.0, out=w)
+    s = w.sum(axis=1, dtype=np.float64)
     empty = s <= 1e-12
     if empty.any():
         log.warning("%s: %d vertices have no skin weight; bound to joint 0", name, int(empty.sum()))
         w[empty, 0] = 1.0
         s[empty] = 1.0
-    return (w / s[:, None]).astype(np.float32)
+    w /= s[:, None].astype(np.float32)
+    return w

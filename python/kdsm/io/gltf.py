@@ -18,7 +18,7 @@ import numpy as np
 
 from kdsm.body import Body, Skeleton
 from kdsm.errors import KdsmError
-from kdsm.io.body_check import check_body_mesh, check_weights, weld
+from kdsm.io.body_check import check_body_mesh, check_weights, dense_weights, weld
 from kdsm.io.gltf_file import GltfFile
 
 log = logging.getLogger("kdsm")
@@ -488,7 +488,7 @@ def read_gltf(path: str | Path, *, animation: str | None = None, fps: float = 24
     if (vals < 0).any():
         log.warning("%s: %d negative skin weights clamped to 0", g.name, int((vals < 0).sum()))
         vals = np.maximum(vals, 0.0)
-    dense = np.bincount(rows * J + cols, weights=vals, minlength=len(welded) * J).reshape(len(welded), J)
+    dense = dense_weights(len(welded), J, rows, cols, vals)
     weights = check_weights(g.name, dense)
 
     has_animation = bool(g.list("animations"))

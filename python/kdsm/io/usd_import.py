@@ -15,7 +15,7 @@ import numpy as np
 
 from kdsm.body import Body, Skeleton
 from kdsm.errors import KdsmError
-from kdsm.io.body_check import check_body_mesh, check_weights, weld
+from kdsm.io.body_check import check_body_mesh, check_weights, dense_weights, weld
 
 log = logging.getLogger("kdsm")
 
@@ -294,8 +294,7 @@ def _skinned_body(name, stage, cache, bindings, conv, conv_inv, fps, time_start,
         raise KdsmError(f"{name}: no skinned Mesh under the SkelRoot")
     welded, weld_map, tris, report = _finish(name, np.concatenate(positions), np.concatenate(triangles))
     rows = weld_map[np.concatenate(w_rows)]
-    dense = np.bincount(rows * J + np.concatenate(w_cols), weights=np.concatenate(w_vals),
-                        minlength=len(welded) * J).reshape(len(welded), J)
+    dense = dense_weights(len(welded), J, rows, np.concatenate(w_cols), np.concatenate(w_vals))
     weights = check_weights(name, dense)
     if not samples and not skel_xf.TransformMightBeTimeVarying():
         if not static:
