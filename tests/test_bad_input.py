@@ -286,3 +286,12 @@ def test_corrupt_usd_file(tmp_path, what):
     toml = ('[body]\nfile = "bad.usdc"\n' + FUR) if what == "body" else \
         '[body]\nfile = "body.glb"\n[groom]\nfile = "bad.usdc"\n'
     assert_fails(tmp_path, toml, "bad.usdc: cannot open the USD stage")
+
+
+def test_required_compression_extension(tmp_path):
+    p = glb(tmp_path, name="body.gltf")
+    doc = json.loads(p.read_text())
+    doc["extensionsRequired"] = ["KHR_materials_unlit", "KHR_draco_mesh_compression"]
+    p.write_text(json.dumps(doc))
+    assert_fails(tmp_path, f'[body]\nfile = "body.gltf"\n{FUR}',
+                 "body.gltf: extensionsRequired[1]: 'KHR_draco_mesh_compression' is not supported")

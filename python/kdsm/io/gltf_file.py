@@ -27,6 +27,10 @@ COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9
 # An accessor without a bufferView is all zeros; cap what such an accessor may allocate.
 MAX_ZERO_COMPONENTS = 1 << 24
 MAX_FILE_BYTES = 1 << 33
+# Extensions a file may require: quantized attributes are read like any accessor; material,
+# texture and light extensions do not touch the geometry kdsm reads.
+SUPPORTED_EXTENSIONS = {"KHR_mesh_quantization"}
+IGNORED_EXTENSIONS = ("KHR_materials_", "KHR_texture_", "KHR_lights_", "EXT_texture_")
 
 
 class GltfFile:
@@ -63,6 +67,13 @@ class GltfFile:
         version = self.field(doc, "asset", dict, "asset", required=True).get("version")
         if not isinstance(version, str) or not version.startswith("2"):
             raise KdsmError(f"{self.name}: asset.version: expected a glTF 2.x file, found {version!r}")
+        required = doc.get("extensionsRequired", [])
+        if not isinstance(required, list):
+            raise KdsmError(f"{self.name}: extensionsRequired: expected an array, found {type(required).__name__}")
+        for i, ext in enumerate(required):
+            if not isinstance(ext, str) or not (ext in SUPPORTED_EXTENSIONS or ext.startswith(IGNORED_EXTENSIONS)):
+                raise KdsmError(f"{self.name}: extensionsRequired[{i}]: {ext!r} is not supported (geometry must be "
+                                f"uncompressed; re-export without Draco/meshopt compression)")
         self.buffers = [self._load_buffer(i, b) for i, b in enumerate(self.list("buffers"))]
 
     # --- container ---------------------------------------------------------------------------
