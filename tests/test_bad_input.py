@@ -118,8 +118,6 @@ def test_gltf_without_skin_or_animation(tmp_path):
     p = glb(tmp_path, name="body.gltf")
     doc = json.loads(p.read_text())
     del doc["animations"], doc["skins"], doc["nodes"][-1]["skin"]
-    for a in doc["meshes"][0]["primitives"][0]["attributes"]:
-        pass
     attrs = doc["meshes"][0]["primitives"][0]["attributes"]
     attrs.pop("JOINTS_0"), attrs.pop("WEIGHTS_0")
     p.write_text(json.dumps(doc))
@@ -211,10 +209,9 @@ def test_strands_of_one_point_are_dropped_with_a_warning(tmp_path):
     pts = np.concatenate([g.points, roots])
     off = np.concatenate([g.strand_offsets, g.strand_offsets[-1] + np.arange(1, 6)])
     curves(tmp_path, pts, off)
-    err = assert_repaired(tmp_path, '[body]\nfile = "body.glb"\n[groom]\nfile = "groom.usda"\n',
+    assert_repaired(tmp_path, '[body]\nfile = "body.glb"\n[groom]\nfile = "groom.usda"\n',
                           "dropped 5 strands of fewer than two distinct points")
     assert json.loads((tmp_path / "out" / "stats.json").read_text())["counts"]["strands"] == g.strand_count
-    del err
 
 
 def test_zero_length_segments_are_dropped_with_a_warning(tmp_path):

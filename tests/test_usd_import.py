@@ -78,14 +78,11 @@ def test_kdsm_run_on_a_usd_point_cache(scene, tmp_path):
 
 
 def test_static_usd_mesh_needs_static(scene, tmp_path):
-    from pxr import UsdGeom
-
     path = write_point_cache(tmp_path / "still.usda", scene.body, np.zeros((0, 1, 3)))
     with pytest.raises(KdsmError, match="static"):
         read_usd_body(path)
     body = read_usd_body(path, static=True)
     assert body.frame_count == 1 and body.skin_weights.shape == (len(body.rest_vertices), 1)
-    del UsdGeom
 
 
 def test_cubic_curves_are_sampled_to_polylines(tmp_path):

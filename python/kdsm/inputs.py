@@ -128,8 +128,10 @@ def load_inputs(sf: SceneFile) -> Inputs:
         vertices = (vertices * np.float32(sf.body.get("scale", 1.0))).astype(np.float32)
         name = sf.tet_mesh.name
 
-        def builder(body, groom, cell_size=None):
+        def from_tet_mesh(body, groom, cell_size=None):
             return kdsm_from_tets(body, groom, vertices, tets, name=name)
+
+        builder = from_tet_mesh
 
     return Inputs(name=sf.name or sf.path.stem, body=body, groom=groom, kdsm_cell_size=sf.cell_size,
                   build_kdsm=builder)

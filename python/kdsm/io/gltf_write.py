@@ -83,7 +83,6 @@ def write_gltf(path: str | Path, body: Body, *, indexed: bool = True, interpolat
     if not indexed:
         src = tris.reshape(-1)
         verts, weights = verts[src], weights[src]
-    n = len(verts)
     sets = 1 if J <= 4 or (weights > 0).sum(axis=1).max() <= 4 else 2
     padded = np.pad(weights, ((0, 0), (0, max(0, 4 * sets - J))))
     top = np.argsort(-padded, axis=1, kind="stable")[:, : 4 * sets]

@@ -42,7 +42,7 @@ def _gf(m: np.ndarray):
 def write_usdskel(path: str | Path, body: Body, *, meters_per_unit: float = 1.0, up_axis: str = "Y") -> Path:
     """Writes `body` (skeleton, weights, joint_world) as /Root (SkelRoot) with /Root/Skel and
     /Root/Skel/Anim and /Root/Body, one time code per frame at body.fps."""
-    from pxr import Gf, Sdf, UsdGeom, UsdSkel, Vt
+    from pxr import Gf, UsdGeom, UsdSkel, Vt
 
     c = _conversion(meters_per_unit, up_axis)
     ci = np.linalg.inv(c)
@@ -94,7 +94,6 @@ def write_usdskel(path: str | Path, body: Body, *, meters_per_unit: float = 1.0,
     binding.CreateJointIndicesPrimvar(False, k).Set(Vt.IntArray.FromNumpy(top.astype(np.int32).reshape(-1)))
     binding.CreateJointWeightsPrimvar(False, k).Set(Vt.FloatArray.FromNumpy(tw.reshape(-1)))
     binding.CreateGeomBindTransformAttr(_gf(np.eye(4)))
-    del Sdf
     stage.GetRootLayer().Save()
     return Path(path)
 
@@ -122,7 +121,7 @@ def write_point_cache(path: str | Path, body: Body, frames: np.ndarray, *, meter
 
 def write_curves(path: str | Path, groom: Groom, *, meters_per_unit: float = 1.0, up_axis: str = "Y") -> Path:
     """Writes the groom's rest strands as /Groom (linear BasisCurves with vertex widths)."""
-    from pxr import Usd, UsdGeom, Vt
+    from pxr import UsdGeom, Vt
 
     c = _conversion(meters_per_unit, up_axis)
     stage = _new_stage(path, meters_per_unit, up_axis, 24.0, 1)
@@ -135,6 +134,5 @@ def write_curves(path: str | Path, groom: Groom, *, meters_per_unit: float = 1.0
     curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(p))
     curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy((np.asarray(groom.widths) / meters_per_unit).astype(np.float32)))
     curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
-    del Usd
     stage.GetRootLayer().Save()
     return Path(path)
