@@ -73,6 +73,10 @@ def frame_layer_path(run_dir: Path, frame: int) -> Path:
     return Path(run_dir) / "frames" / f"{frame_stem(frame)}.usdc"
 
 
+def velocity_layer_path(run_dir: Path, frame: int) -> Path:
+    return Path(run_dir) / "frames" / f"{frame_stem(frame)}.velocities.usdc"
+
+
 def frame_png_path(run_dir: Path, frame: int) -> Path:
     return Path(run_dir) / "frames" / f"{frame_stem(frame)}.png"
 

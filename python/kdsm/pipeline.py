@@ -29,7 +29,7 @@ import numpy as np
 from kdsm.body import Body
 from kdsm.errors import KdsmError
 from kdsm.frames import (FrameContext, frame_layer_path, frame_png_path, frame_stats_path, is_complete,
-                         run_dynamic_frames, write_json)
+                         run_dynamic_frames, velocity_layer_path, write_json)
 from kdsm.groom import Groom
 from kdsm.kinematic import skin_body
 from kdsm.tetmesh import build_kdsm
@@ -193,7 +193,8 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     cell = options.cell_size if options.cell_size is not None else kdsm_cell_size
 
     t0 = time.perf_counter()
-    kdsm, embedding = build_kdsm(body, groom, cell_size=cell)
+    builder = options.extra.get("build_kdsm") or build_kdsm  # a user tet mesh replaces the lattice
+    kdsm, embedding = builder(body, groom, cell_size=cell)
     build_s = time.perf_counter() - t0
     log.info("KDSM: %d vertices, %d tets (cell %.4g m); %d strands, %d particles",
              kdsm.vertex_count, kdsm.tet_count, kdsm.cell_size, groom.strand_count, groom.particle_count)
@@ -214,7 +215,7 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     if not rest_path.exists():
         write_rest_layer(rest_path, body_vertices=body.rest_vertices, triangles=body.triangles,
                          hair_points=groom.points, strand_offsets=groom.strand_offsets, widths=groom.widths,
-                         kdsm_vertices=kdsm.vertices, tets=kdsm.tets)
+                         kdsm_vertices=kdsm.vertices, tets=kdsm.tets, primvars=groom.attributes)
     # A time-dependent run keeps no simulation state between runs: it always starts over.
     todo = frames if dyn_cfg is not None else [f for f in frames if not is_complete(run_dir, f)]
     if len(todo) < len(frames):
@@ -236,8 +237,10 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
         progress.close()
 
     per_frame = [json.loads(frame_stats_path(run_dir, f).read_text()) for f in frames]
+    _write_velocities(run_dir, frames, body.fps)
     write_clip_stage(run_dir / "scene.usdc", [(f, f"frames/{frame_layer_path(run_dir, f).name}") for f in frames],
-                     fps=body.fps)
+                     fps=body.fps,
+                     velocity_layers=[(f, f"frames/{velocity_layer_path(run_dir, f).name}") for f in frames])
     if options.preview:
         _assemble_preview(run_dir, frames, body.fps, options)
     stats = {
@@ -259,6 +262,34 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     }
     write_json(run_dir / "stats.json", stats)
     return stats
+
+
+def _write_velocities(run_dir: Path, frames: list[int], fps: float) -> None:
+    """Velocities (m/s) for motion blur, from each frame and the one before it (the first
+    frame takes the second's); skips frames whose velocity layer is already written."""
+    from kdsm.io.usd import read_frame_points, write_velocity_layer
+
+    cache: dict[int, list[np.ndarray]] = {}
+
+    def points(f: int):
+        if f not in cache:
+            if len(cache) >= 2:  # consecutive pairs: two frames are all that is ever reused
+                cache.pop(next(iter(cache)))
+            cache[f] = read_frame_points(frame_layer_path(run_dir, f), f)
+        return cache[f]
+
+    for i, f in enumerate(frames):
+        if velocity_layer_path(run_dir, f).exists():
+            continue
+        if len(frames) == 1:
+            a = b = points(f)
+            dt = 1.0
+        else:
+            f0, f1 = (frames[0], frames[1]) if i == 0 else (frames[i - 1], f)
+            a, b = points(f0), points(f1)
+            dt = (f1 - f0) / fps
+        write_velocity_layer(velocity_layer_path(run_dir, f), f,
+                             [(y.astype(np.float64) - x) / dt for x, y in zip(a, b)])
 
 
 def _camera(body: Body, groom: Groom, rest_lengths: np.ndarray, frames: list[int], options: RunOptions) -> dict:

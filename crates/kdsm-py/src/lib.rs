@@ -6,6 +6,7 @@ mod convert;
 mod core;
 mod dynamics;
 mod geometry;
+mod io;
 mod render;
 mod scene_build;
 
@@ -17,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     scene_build::register(m)?;
     render::register(m)?;
+    io::register(m)?;
     Ok(())
 }

@@ -69,6 +69,31 @@ def define_rest_prims(stage, *, body_vertices, triangles, hair_points, strand_of
     return mesh, curves, tet
 
 
+def write_hair_primvar(curves, cache: dict, name: str, values, t, particles: int, strands: int) -> None:
+    """Hair primvar `name` on `curves`: (P,) or (P,3) per particle (vertex), (S,) or (S,3) per
+    strand (uniform); "color"/"colour" become displayColor. Other shapes are skipped.
+    `cache` keeps the created primvars by name across calls."""
+    values = np.asarray(values)
+    if values.dtype.kind not in "fiub" or values.ndim not in (1, 2) or (values.ndim == 2 and values.shape[1] != 3):
+        return
+    n = len(values)
+    if n == particles:
+        interp = UsdGeom.Tokens.vertex
+    elif n == strands:
+        interp = UsdGeom.Tokens.uniform
+    else:
+        return
+    key = "displayColor" if name in ("color", "colour") else name
+    if key not in cache:
+        api = UsdGeom.PrimvarsAPI(curves)
+        vtype = Sdf.ValueTypeNames.Color3fArray if key == "displayColor" else (
+            Sdf.ValueTypeNames.Float3Array if values.ndim == 2 else Sdf.ValueTypeNames.FloatArray)
+        cache[key] = api.CreatePrimvar(key, vtype, interp)
+    data = np.ascontiguousarray(values, np.float32)
+    arr = Vt.Vec3fArray.FromNumpy(data) if data.ndim == 2 else Vt.FloatArray.FromNumpy(data)
+    cache[key].Set(arr, t)
+
+
 class StageWriter:
     """Writes `/World/Body` (Mesh), `/World/Hair` (linear BasisCurves with widths) and
     `/World/Kdsm` (TetMesh) to `path`, through a temporary file renamed on `close()`.
@@ -78,7 +103,8 @@ class StageWriter:
     """
 
     def __init__(self, path: str | os.PathLike, *, body_vertices, triangles, hair_points, strand_offsets,
-                 widths, kdsm_vertices, tets, fps: float, start: int, end: int, meters_per_unit: float = 1.0):
+                 widths, kdsm_vertices, tets, fps: float, start: int, end: int, meters_per_unit: float = 1.0,
+                 primvars: dict | None = None, velocities: bool = True):
         self.path = Path(path)
         self._tmp, layer = _atomic_layer(self.path)
         stage = Usd.Stage.Open(layer)
@@ -89,10 +115,46 @@ class StageWriter:
         self._widths = np.asarray(widths, np.float32)
         self._stage, self._layer = stage, layer
         self._mesh, self._curves, self._tet = mesh, curves, tet
+        self._fps = float(fps)
+        self._velocities = velocities
+        self._previous: tuple[float, list[np.ndarray]] | None = None
+        self._first_velocity_pending = False
+        self._primvars: dict[str, UsdGeom.Primvar] = {}
+        self._strands = len(counts)
+        self._particles = len(hair_points)
+        for name, values in (primvars or {}).items():
+            self._write_primvar(name, values, Usd.TimeCode.Default())
 
-    def add_frame(self, time_code: float, body_vertices, hair_points, kdsm_vertices) -> None:
-        """Time samples of one frame's positions (each (n,3), same counts as the rest pose)."""
+    def _write_primvar(self, name: str, values, t) -> None:
+        write_hair_primvar(self._curves, self._primvars, name, values, t, self._particles, self._strands)
+
+    def _write_velocities(self, t0: float, t1: float, before: list[np.ndarray], after: list[np.ndarray],
+                          at: float) -> None:
+        dt = (t1 - t0) / self._fps
+        for prim, a, b in zip((self._mesh, self._curves, self._tet), before, after):
+            v = (b.astype(np.float64) - a) / dt if dt > 0 else np.zeros_like(b)
+            attr = prim.GetVelocitiesAttr() if prim.GetVelocitiesAttr().IsAuthored() else prim.CreateVelocitiesAttr()
+            attr.Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(v, np.float32)), Usd.TimeCode(at))
+
+    def add_frame(self, time_code: float, body_vertices, hair_points, kdsm_vertices, *,
+                  primvars: dict | None = None) -> None:
+        """Time samples of one frame's positions (each (n,3), same counts as the rest pose),
+        velocities (m/s, the difference from the previous frame added; the first frame gets the
+        difference to the second) and optional per-frame hair primvars (see _write_primvar)."""
         t = Usd.TimeCode(time_code)
+        for name, values in (primvars or {}).items():
+            self._write_primvar(name, values, t)
+        if self._velocities:
+            current = [np.asarray(x, np.float32) for x in (body_vertices, hair_points, kdsm_vertices)]
+            if self._previous is not None:
+                t_prev, prev = self._previous
+                self._write_velocities(t_prev, time_code, prev, current, time_code)
+                if self._first_velocity_pending:
+                    self._write_velocities(t_prev, time_code, prev, current, t_prev)
+                    self._first_velocity_pending = False
+            else:
+                self._first_velocity_pending = True
+            self._previous = (float(time_code), [c.copy() for c in current])
         self._mesh.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(body_vertices, np.float32)), t)
         self._mesh.GetExtentAttr().Set(_extent(body_vertices), t)
         self._curves.GetPointsAttr().Set(Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(hair_points, np.float32)), t)
@@ -102,6 +164,9 @@ class StageWriter:
 
     def close(self) -> Path:
         """Saves the stage and moves it into place."""
+        if self._velocities and self._first_velocity_pending and self._previous is not None:
+            t, prev = self._previous  # a single frame: at rest
+            self._write_velocities(t, t, prev, prev, t)
         self._layer.Save()
         del self._stage
         os.replace(self._tmp, self.path)
@@ -148,13 +213,19 @@ def _atomic_layer(path: Path):
 
 
 def write_rest_layer(path, *, body_vertices, triangles, hair_points, strand_offsets, widths, kdsm_vertices,
-                     tets) -> Path:
-    """Writes the rest pose (topology, widths, rest positions as defaults) as its own layer."""
+                     tets, primvars: dict | None = None) -> Path:
+    """Writes the rest pose (topology, widths, rest positions as defaults, and the groom's
+    per-particle or per-strand `primvars`, see `write_hair_primvar`) as its own layer."""
     path = Path(path)
     tmp, layer = _atomic_layer(path)
     stage = Usd.Stage.Open(layer)
-    define_rest_prims(stage, body_vertices=body_vertices, triangles=triangles, hair_points=hair_points,
-                      strand_offsets=strand_offsets, widths=widths, kdsm_vertices=kdsm_vertices, tets=tets)
+    _, curves, _ = define_rest_prims(stage, body_vertices=body_vertices, triangles=triangles,
+                                     hair_points=hair_points, strand_offsets=strand_offsets, widths=widths,
+                                     kdsm_vertices=kdsm_vertices, tets=tets)
+    cache: dict = {}
+    for name, values in (primvars or {}).items():
+        write_hair_primvar(curves, cache, name, values, Usd.TimeCode.Default(), len(hair_points),
+                           len(strand_offsets) - 1)
     layer.Save()
     del stage
     os.replace(tmp, path)
@@ -182,29 +253,62 @@ def write_frame_layer(path, frame: int, *, body_vertices, hair_points, widths, k
     return path
 
 
-def write_clip_stage(path, frame_layers: list[tuple[int, str]], *, fps: float, meters_per_unit: float = 1.0) -> Path:
+PRIMS = ("/World/Body", "/World/Hair", "/World/Kdsm")
+
+
+def read_frame_points(path, frame: int) -> list[np.ndarray]:
+    """The (n,3) float32 points of Body, Hair and Kdsm stored in frame layer `path`."""
+    stage = Usd.Stage.Open(str(path))
+    return [np.array(stage.GetPrimAtPath(p).GetAttribute("points").Get(Usd.TimeCode(frame)), np.float32)
+            for p in PRIMS]
+
+
+def write_velocity_layer(path, frame: int, velocities: list[np.ndarray]) -> Path:
+    """Writes Body, Hair and Kdsm velocities (each (n,3), m/s) as time samples at `frame`."""
+    path = Path(path)
+    tmp, layer = _atomic_layer(path)
+    stage = Usd.Stage.Open(layer)
+    for prim_path, v in zip(PRIMS, velocities):
+        stage.OverridePrim(prim_path).CreateAttribute("velocities", Sdf.ValueTypeNames.Vector3fArray).Set(
+            Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(v, np.float32)), Usd.TimeCode(frame))
+    layer.Save()
+    del stage
+    os.replace(tmp, path)
+    return path
+
+
+def _add_clip_set(world, path: Path, clip_set: str, layers: list[tuple[int, str]], manifest_name: str) -> None:
+    frames = [f for f, _ in layers]
+    first = Sdf.Layer.FindOrOpen(str(path.parent / layers[0][1]))
+    manifest = Usd.ClipsAPI.GenerateClipManifestFromLayers([first], "/World")
+    manifest_tmp = path.parent / f".{manifest_name}.{os.getpid()}.tmp.usda"
+    manifest.Export(str(manifest_tmp))
+    os.replace(manifest_tmp, path.parent / manifest_name)
+    clips = Usd.ClipsAPI(world)
+    clips.SetClipAssetPaths([Sdf.AssetPath(f"./{p}") for _, p in layers], clip_set)
+    clips.SetClipPrimPath("/World", clip_set)
+    clips.SetClipActive([(float(f), float(i)) for i, f in enumerate(frames)], clip_set)
+    clips.SetClipTimes([(float(f), float(f)) for f in frames], clip_set)
+    clips.SetClipManifestAssetPath(Sdf.AssetPath(f"./{manifest_name}"), clip_set)
+
+
+def write_clip_stage(path, frame_layers: list[tuple[int, str]], *, fps: float, meters_per_unit: float = 1.0,
+                     velocity_layers: list[tuple[int, str]] | None = None) -> Path:
     """Writes the top-level stage: /World references the rest layer beside `path` (the
-    defaults) and takes its animation from the frame layers as value clips.
-    `frame_layers` lists (frame, path relative to the stage's directory), in frame order."""
+    defaults) and takes its animation from the frame layers (and velocities from the
+    velocity layers) as value clips. Layers are (frame, path relative to the stage's
+    directory), in frame order."""
     path = Path(path)
     frames = [f for f, _ in frame_layers]
-    first = Sdf.Layer.FindOrOpen(str(path.parent / frame_layers[0][1]))
-    manifest = Usd.ClipsAPI.GenerateClipManifestFromLayers([first], "/World")
-    manifest_tmp = path.parent / f".{MANIFEST_LAYER}.{os.getpid()}.tmp.usda"
-    manifest.Export(str(manifest_tmp))
-    os.replace(manifest_tmp, path.parent / MANIFEST_LAYER)
     tmp, layer = _atomic_layer(path)
     stage = Usd.Stage.Open(layer)
     _set_stage_metadata(stage, fps, frames[0], frames[-1], meters_per_unit)
     world = stage.OverridePrim("/World")
     world.GetReferences().AddReference(f"./{REST_LAYER}")
     stage.SetDefaultPrim(world)
-    clips = Usd.ClipsAPI(world)
-    clips.SetClipAssetPaths([Sdf.AssetPath(f"./{p}") for _, p in frame_layers])
-    clips.SetClipPrimPath("/World")
-    clips.SetClipActive([(float(f), float(i)) for i, f in enumerate(frames)])
-    clips.SetClipTimes([(float(f), float(f)) for f in frames])
-    clips.SetClipManifestAssetPath(Sdf.AssetPath(f"./{MANIFEST_LAYER}"))
+    _add_clip_set(world, path, "frames", frame_layers, MANIFEST_LAYER)
+    if velocity_layers:
+        _add_clip_set(world, path, "velocities", velocity_layers, "manifest_velocities.usda")
     layer.Save()
     del stage
     os.replace(tmp, path)
