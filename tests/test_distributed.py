@@ -117,6 +117,12 @@ def test_a_directory_holding_another_run_is_not_overwritten_by_accident(small_mo
 
 
 def test_time_dependent_modes_refuse_frame_parallelism(small_mohawk, tmp_path):
-    with pytest.raises(KdsmError, match="cannot run in parallel"):
-        run_into(small_mohawk, tmp_path / "dyn", workers=2, mode="dynamic")
+    from kdsm import scenes
+
+    dyn = scenes.build("mohawk-dynamic", scale=0.05)
+    for mode in ("dynamic-mesh", "strands"):
+        with pytest.raises(KdsmError, match="cannot run in parallel"):
+            run_into(dyn, tmp_path / "dyn", workers=2, mode=mode)
+    with pytest.raises(KdsmError, match="does not support 'strands'"):
+        run_into(small_mohawk, tmp_path / "dyn", workers=1, mode="strands")
     assert not (tmp_path / "dyn").exists()

@@ -9,7 +9,7 @@ from pathlib import Path
 from kdsm.errors import KdsmError
 
 DEFAULT_DEMO = "bear"
-DEFAULT_DEMO_SCALE = {"bear": 0.01}
+DEFAULT_DEMO_SCALE = {"bear": 0.01, "bear-slosh": 0.01}
 
 
 def _frames_arg(text: str) -> tuple[int | None, int | None]:
@@ -119,6 +119,12 @@ def main(argv: list[str] | None = None) -> int:
 
             sf = load_scene_file(args.scene_file)
             spec = _build_scene(sf.builtin, sf.scale, sf.seed)
+            from kdsm import dynamics
+
+            try:
+                dynamics.config(spec.body.extras, sf.hair_mode)
+            except KdsmError as e:
+                raise KdsmError(f"{sf.path}: {e} (scene '{sf.builtin}')") from None
             total = spec.body.frame_count
             if args.frames is not None:
                 frames = _frame_list(args.frames[0], args.frames[1], total)
@@ -128,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
                 frames = None
             out = args.out or sf.out_dir or Path("out") / sf.path.stem
             options = RunOptions(frames=frames, cell_size=sf.cell_size, thickness=sf.thickness, repair=sf.repair,
-                                 preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height)
+                                 preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height,
+                                 mode=sf.hair_mode)
         options.workers, options.scheduler, options.overwrite = args.workers, args.scheduler, args.overwrite
         stats = run(spec.name, spec.body, spec.groom, out, options, kdsm_cell_size=spec.kdsm_cell_size)
         print(_summary(stats, out))

@@ -1,12 +1,21 @@
-"""Dynamic hair orchestration (DESIGN.md §3.6): individual mass-spring hairs anchored to
-their kinematic targets, stepped frame by frame in Rust (`_core.HairSim`).
+"""Dynamics orchestration (DESIGN.md §3.5–3.6): the dynamic KDSM (`_core.DynamicMesh`, a
+copy of the KDSM tied to its skinned twin by zero-length springs, the hair hardbound to it
+through the embedding) and individual mass-spring hairs anchored to their kinematic targets
+(`_core.HairSim`), stepped frame by frame in Rust.
 
 Dynamic runs are sequential in time: frame N starts from the state frame N-1 left, so a
 dynamic run must compute its frames in order in one process and cannot be split across
 frames in parallel.
 
+Hair modes (MODES): "kinematic" (no dynamics), "strands" (individual hairs targeting the
+skinned KDSM), "dynamic-mesh" (the hair hardbound to the dynamic KDSM, then length
+preservation and pushout as usual) and "dynamic-mesh+strands" (individual hairs targeting
+the hair reconstructed through the dynamic KDSM).
+
 A scene asks for dynamics through `body.extras["dynamics"]`, a dict with
-    mode          "strands"
+    mode          the scene's default mode (one of MODES but "kinematic")
+    modes         the modes it supports (default: `mode`); "kinematic" always is
+    mesh          dynamic KDSM settings (see MESH_DEFAULTS), needed by the dynamic-mesh modes
     mass          particle mass, kg (default 1e-5)
     max_active    most strands simulated at once (None: every strand, always active)
     capsule       callable frame -> (a (3,), b (3,), radius m), a brushing object (optional)
@@ -19,7 +28,19 @@ from __future__ import annotations
 import numpy as np
 
 from kdsm import _core
+from kdsm.errors import KdsmError
 from kdsm.groom import Groom
+from kdsm.tetmesh import Kdsm
+
+MODES = ("kinematic", "strands", "dynamic-mesh", "dynamic-mesh+strands")
+
+# Dynamic KDSM: paper stiffnesses (§3.5, N), critically damped; vertex masses from `density`
+# (kg/m³) over the tet volumes; gravity along y (m/s²); `drag` N·s/m per vertex toward still
+# air; `preroll` frames settled on the first pose before the first frame.
+MESH_DEFAULTS = {
+    "density": 200.0, "k_edge": 41.4, "k_altitude": 4.14, "k_anchor": 41.4, "zeta": 1.0, "gravity": -9.81,
+    "max_substeps": 8, "drag": 0.0, "preroll": 0,
+}
 
 DEFAULTS = {
     "mode": "strands", "mass": 1e-5, "max_active": None, "capsule": None, "contact_margin": 0.004,
@@ -28,14 +49,94 @@ DEFAULTS = {
 }
 
 
-def config(extras: dict) -> dict | None:
-    """The dynamics settings of a body's extras merged over DEFAULTS, or None (kinematic)."""
+def supported_modes(extras: dict) -> tuple[str, ...]:
+    """The hair modes a body's extras support: "kinematic" and those its dynamics list."""
     cfg = extras.get("dynamics") if extras else None
     if cfg is None:
+        return ("kinematic",)
+    listed = tuple(cfg.get("modes", (cfg.get("mode", DEFAULTS["mode"]),)))
+    return ("kinematic",) + tuple(m for m in listed if m != "kinematic")
+
+
+def config(extras: dict, mode: str | None = None) -> dict | None:
+    """The dynamics settings of a body's extras merged over DEFAULTS (and `mesh` over
+    MESH_DEFAULTS) for hair `mode` (None: the scene's default), or None for a kinematic run.
+    Raises KdsmError when the scene does not support `mode`."""
+    cfg = extras.get("dynamics") if extras else None
+    if mode is not None and mode not in MODES:
+        raise KdsmError(f"hair.mode: unknown mode {mode!r} (expected one of {', '.join(MODES)})")
+    if mode not in supported_modes(extras) and mode is not None:
+        raise KdsmError(f"hair.mode: this scene does not support {mode!r}; it supports "
+                        f"{', '.join(supported_modes(extras))}")
+    if cfg is None or mode == "kinematic":
         return None
     out = dict(DEFAULTS)
     out.update(cfg)
+    if mode is not None:
+        out["mode"] = mode
+    out["mesh"] = {**MESH_DEFAULTS, **(cfg.get("mesh") or {})}
     return out
+
+
+def uses_mesh(cfg: dict) -> bool:
+    """Whether the run's mode simulates the dynamic KDSM."""
+    return cfg["mode"] in ("dynamic-mesh", "dynamic-mesh+strands")
+
+
+def uses_strands(cfg: dict) -> bool:
+    """Whether the run's mode simulates individual hairs."""
+    return cfg["mode"] in ("strands", "dynamic-mesh+strands")
+
+
+def vertex_masses(kdsm: Kdsm, density: float) -> np.ndarray:
+    """(V,) float64 kg: a quarter of each incident tet's reference volume times `density`
+    (kg/m³), floored at 1e-9 kg so no vertex is massless."""
+    v = kdsm.vertices.astype(np.float64)
+    t = kdsm.tets.astype(np.int64)
+    e = v[t[:, 1:]] - v[t[:, :1]]
+    vol = np.abs(np.linalg.det(e)) / 6.0
+    mass = np.zeros(len(v))
+    np.add.at(mass, t.ravel(), np.repeat(vol * density / 4.0, 4))
+    return np.maximum(mass, 1e-9)
+
+
+class DynamicKdsm:
+    """The dynamic KDSM (DESIGN.md §3.5): a copy of `kdsm` started at rest on the skinned pose
+    `start` (V,3) m, each vertex tied to its skinned twin by a zero-length spring, under
+    gravity and drag, with the masses of `vertex_masses` plus an optional water mass.
+
+    mesh_cfg   MESH_DEFAULTS-shaped settings
+    """
+
+    def __init__(self, kdsm: Kdsm, mesh_cfg: dict, start: np.ndarray, frame_dt: float):
+        self.cfg = {**MESH_DEFAULTS, **mesh_cfg}
+        c = self.cfg
+        self.mass = vertex_masses(kdsm, float(c["density"]))
+        self.mesh = _core.DynamicMesh(
+            np.ascontiguousarray(kdsm.vertices, np.float32), np.ascontiguousarray(kdsm.tets, np.uint32), self.mass,
+            np.ascontiguousarray(start, np.float32), float(c["k_edge"]), float(c["k_altitude"]),
+            float(c["k_anchor"]), float(c["zeta"]), np.array([0.0, float(c["gravity"]), 0.0]),
+            int(c["max_substeps"]))
+        n = kdsm.vertex_count
+        self._drag = np.full(n, float(c["drag"])) if c["drag"] > 0 else np.zeros(0)
+        self._flow = np.zeros((n, 3)) if c["drag"] > 0 else np.zeros((0, 3))
+        for _ in range(int(c["preroll"])):
+            self.step(start, frame_dt)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(V,3) float32: the dynamic KDSM's vertices, m."""
+        return self.mesh.vertices
+
+    def step(self, kdsm_vertices: np.ndarray, frame_dt: float, extra_mass: np.ndarray | None = None,
+             flow: np.ndarray | None = None) -> tuple[np.ndarray, dict]:
+        """One frame of `frame_dt` s toward the skinned KDSM `kdsm_vertices` (V,3) m, with water
+        mass `extra_mass` (V,) kg and drag toward `flow` (V,3) m/s (still air when None).
+        Returns the dynamic vertices (V,3) float32 and the report (substeps, cg_iterations,
+        cg_residual, max_offset m)."""
+        em = np.zeros(0) if extra_mass is None else np.ascontiguousarray(extra_mass, np.float64)
+        fl = self._flow if flow is None or not len(self._drag) else np.ascontiguousarray(flow, np.float64)
+        return self.mesh.step(np.ascontiguousarray(kdsm_vertices, np.float32), float(frame_dt), em, self._drag, fl)
 
 
 def _structure(groom: Groom, cfg: dict, seed: int = 0):

@@ -103,15 +103,23 @@ class _Timer:
             self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - t0
 
 
-def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None):
-    """(body_vertices, hair, kdsm_vertices, stats) of `frame`: skinning, repair, kinematic step."""
+def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, deform=None):
+    """(body_vertices, hair, kdsm_vertices, stats) of `frame`: skinning, repair, kinematic step.
+
+    `deform(frame, skinned (V,3)) -> (vertices (V,3), stats dict)`, when given, replaces the
+    skinned KDSM the hair is reconstructed through (the dynamic KDSM); its stats join the frame's.
+    """
     t = timer or _Timer()
     with t.stage("skin_body"):
         body_vertices = skin_body(ctx.body, frame)
     with t.stage("skin_kdsm"):
         sk = skin_kdsm(ctx.kdsm, ctx.body, frame, repair=ctx.repair)
+    kdsm_vertices, extra = sk.vertices, {}
+    if deform is not None:
+        with t.stage("dynamic_mesh"):
+            kdsm_vertices, extra = deform(frame, sk.vertices)
     with t.stage("kinematic"):
-        hair, report = kinematic_step(sk.vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
+        hair, report = kinematic_step(kdsm_vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
                                       thickness=ctx.thickness, rest_lengths=ctx.rest_lengths)
     if not np.isfinite(hair).all():
         raise KdsmError(f"frame {frame}: the kinematic step produced non-finite positions")
@@ -124,8 +132,9 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None):
         "outside_kdsm": int(ctx.embedding.outside),
         "inverted_tets_skinned": sk.inverted_skinned,
         "inverted_tets_repaired": sk.inverted_repaired,
+        **extra,
     }
-    return body_vertices, hair, sk.vertices, stats
+    return body_vertices, hair, kdsm_vertices, stats
 
 
 def write_frame(ctx: FrameContext, run_dir: Path, frame: int, body_vertices, hair, kdsm_vertices, stats: dict,
@@ -156,31 +165,53 @@ def run_frame(ctx: FrameContext, run_dir: str | os.PathLike, frame: int) -> dict
     return write_frame(ctx, Path(run_dir), frame, body_vertices, hair, kdsm_vertices, stats, t)
 
 
-def run_dynamic_frames(ctx: FrameContext, run_dir: str | os.PathLike, frames: list[int], cfg: dict,
-                       on_done=None) -> list[dict]:
-    """A time-dependent run: the frames in order in this process, each frame's kinematic hair
-    the target of the hair simulation, whose state carries to the next frame."""
+def dynamic_frames(ctx: FrameContext, frames: list[int], cfg: dict):
+    """A time-dependent run's frames, in order in this process: yields (frame, body_vertices,
+    hair, kdsm_vertices, stats, timer) per frame. In the dynamic-mesh modes the skinned KDSM
+    drives the dynamic KDSM, through which the hair is reconstructed (and, written out as the
+    frame's KDSM); in the strand modes that hair is the target of the hair simulation. Both
+    simulations start at rest on the first frame and carry their state to the next."""
     from kdsm import dynamics
 
-    sim = None
-    out = []
+    dt = 1.0 / ctx.body.fps
+    state = {"mesh": None, "hair": None}
+
+    def deform(frame, skinned):
+        if state["mesh"] is None:
+            state["mesh"] = dynamics.DynamicKdsm(ctx.kdsm, cfg["mesh"], skinned, dt)
+            x, rep = state["mesh"].vertices, {"substeps": 0, "cg_iterations": 0, "max_offset": 0.0}
+        else:
+            x, rep = state["mesh"].step(skinned, dt)
+        if not np.isfinite(x).all():
+            raise KdsmError(f"frame {frame}: the dynamic KDSM produced non-finite positions")
+        return x, {"mesh_substeps": int(rep["substeps"]), "mesh_cg_iterations": int(rep["cg_iterations"]),
+                   "mesh_max_offset": float(rep["max_offset"])}
+
     for f in frames:
         t = _Timer()
-        body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, f, t)
-        with t.stage("dynamics"):
-            if sim is None:
-                sim = dynamics.DynamicHair(ctx.groom, cfg, hair)
-                report = {"active_strands": 0, "substeps": 0, "max_penetration": 0.0}
-            else:
-                hair, report = sim.step(f, hair, 1.0 / ctx.body.fps, body_vertices, ctx.body.triangles,
-                                        ctx.thickness)
-        if not np.isfinite(hair).all():
-            raise KdsmError(f"frame {f}: the hair simulation produced non-finite positions")
+        body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, f, t, deform if dynamics.uses_mesh(cfg) else None)
+        report = {"active_strands": 0, "substeps": 0, "max_penetration": 0.0}
+        if dynamics.uses_strands(cfg):
+            with t.stage("dynamics"):
+                if state["hair"] is None:
+                    state["hair"] = dynamics.DynamicHair(ctx.groom, cfg, hair)
+                else:
+                    hair, report = state["hair"].step(f, hair, dt, body_vertices, ctx.body.triangles, ctx.thickness)
+            if not np.isfinite(hair).all():
+                raise KdsmError(f"frame {f}: the hair simulation produced non-finite positions")
         stats.update({
             "active_strands": int(report["active_strands"]),
             "substeps": int(report["substeps"]),
             "collision_depth_corrected": float(report["max_penetration"]),
         })
+        yield f, body_vertices, hair, kdsm_vertices, stats, t
+
+
+def run_dynamic_frames(ctx: FrameContext, run_dir: str | os.PathLike, frames: list[int], cfg: dict,
+                       on_done=None) -> list[dict]:
+    """A time-dependent run (see `dynamic_frames`), each frame written as it is computed."""
+    out = []
+    for f, body_vertices, hair, kdsm_vertices, stats, t in dynamic_frames(ctx, frames, cfg):
         out.append(write_frame(ctx, Path(run_dir), f, body_vertices, hair, kdsm_vertices, stats, t))
         if on_done is not None:
             on_done(out[-1])

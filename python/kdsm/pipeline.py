@@ -53,7 +53,8 @@ class RunOptions:
     workers        local worker processes (None: one per core for big runs, else one)
     scheduler      address of a Dask distributed scheduler to run the frames on
     overwrite      replace a run directory that holds a different run
-    mode           hair mode ("kinematic"; time-dependent modes refuse frame parallelism)
+    mode           hair mode (kdsm.dynamics.MODES; None: the scene's own); time-dependent
+                   modes refuse frame parallelism
     """
 
     frames: list[int] | None = None
@@ -67,7 +68,7 @@ class RunOptions:
     workers: int | None = None
     scheduler: str | None = None
     overwrite: bool = False
-    mode: str = "kinematic"
+    mode: str | None = None
     extra: dict = field(default_factory=dict)
 
 
@@ -183,9 +184,9 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     frames = sorted(set(frames))
     from kdsm import dynamics
 
-    dyn_cfg = dynamics.config(body.extras)
+    dyn_cfg = dynamics.config(body.extras, options.mode)  # KdsmError when the scene lacks the mode
+    options.mode = "kinematic" if dyn_cfg is None else str(dyn_cfg["mode"])
     if dyn_cfg is not None:
-        options.mode = str(dyn_cfg["mode"])
         if any(b != a + 1 for a, b in zip(frames, frames[1:])):
             raise KdsmError("frames: a dynamic run is sequential in time and needs consecutive frames")
     size = body.size()

@@ -13,7 +13,7 @@
     cell_size = 0.03       # lattice cube edge, m (default: from the body and hair)
 
     [hair]
-    mode = "kinematic"
+    mode = "kinematic"     # or strands, dynamic-mesh, dynamic-mesh+strands (default: the scene's)
     thickness = 0.0003     # hair-to-skin distance, m (default: 1e-3 x body size)
 
     [output]
@@ -40,7 +40,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple, bool]]] = {
     "output": {"dir": (str, False), "preview": (bool, False), "preview_pngs": (int, False),
                "width": (int, False), "height": (int, False)},
 }
-_HAIR_MODES = ("kinematic", "strands")
+_HAIR_MODES = ("kinematic", "strands", "dynamic-mesh", "dynamic-mesh+strands")  # kdsm.dynamics.MODES
 
 
 @dataclass
@@ -55,7 +55,7 @@ class SceneFile:
     end: int | None = None
     cell_size: float | None = None
     repair: bool = True
-    hair_mode: str = "kinematic"
+    hair_mode: str | None = None  # None: the scene's own mode
     thickness: float | None = None
     out_dir: Path | None = None
     preview: bool = True
@@ -123,8 +123,8 @@ def load_scene_file(path: str | Path) -> SceneFile:
         raise KdsmError(f"{path}: kdsm.cell_size: expected a positive length in metres, found {cell}")
     scene.cell_size = None if cell is None else float(cell)
     scene.repair = bool(get("kdsm", "repair", True))
-    scene.hair_mode = get("hair", "mode", "kinematic")
-    if scene.hair_mode not in _HAIR_MODES:
+    scene.hair_mode = get("hair", "mode")
+    if scene.hair_mode is not None and scene.hair_mode not in _HAIR_MODES:
         raise KdsmError(f"{path}: hair.mode: expected one of {', '.join(_HAIR_MODES)}, found {scene.hair_mode!r}")
     th = get("hair", "thickness")
     if th is not None and not th >= 0:

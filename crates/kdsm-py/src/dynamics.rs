@@ -1,18 +1,20 @@
-//! Bindings of the hair dynamics (kdsm_core::dynamics): a `HairSim` object holding the
-//! sequential simulation state, stepped one frame at a time. Conversions only.
+//! Bindings of the dynamics (kdsm_core::dynamics): `HairSim` (individual hairs) and
+//! `DynamicMesh` (the dynamic KDSM), each holding sequential simulation state, stepped one
+//! frame at a time. Conversions only.
 use kdsm_core::dynamics::activation::{ActivationParams, Triggers};
 use kdsm_core::dynamics::collision::Collider;
 use kdsm_core::dynamics::hair::{self, HairSetup, Link, StrandKind};
+use kdsm_core::dynamics::mesh::{self, MeshParams};
 use kdsm_core::dynamics::strand::{StrandRest, StrandStiffness};
 use kdsm_core::dynamics::substeps::SubstepParams;
-use kdsm_core::dynamics::vec3::from_f32;
+use kdsm_core::dynamics::vec3::{from_f32, to_f32};
 use kdsm_core::geometry::body_distance::BodyDistance;
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{check_indices, flat, rows, to_numpy_rows};
+use crate::convert::{check_count, check_indices, flat, rows, to_numpy_rows};
 
 /// HairSim(strand_offsets (S+1,) u32, rest_points (P,3) f32, mass (P,) f64, kinds (S,) u8
 /// (0 hardbound, 1 shape preserving, 2 simulated), guide (S,) i64 (-1 none), guide_k N,
@@ -155,8 +157,133 @@ impl HairSim {
     }
 }
 
+/// DynamicMesh(rest (V,3) f32 reference KDSM vertices m, tets (T,4) u32, mass (V,) f64 kg,
+/// start (V,3) f32 KDSM pose it starts at rest on, k_edge N, k_altitude N, k_anchor N, zeta,
+/// gravity (3,) f64 m/s², max_substeps): a dynamic copy of the KDSM, each vertex tied to its
+/// KDSM twin by a zero-length spring (kdsm_core::dynamics::mesh).
+#[pyclass(module = "kdsm._core")]
+pub struct DynamicMesh {
+    mesh: mesh::DynamicMesh,
+}
+
+fn vec3_arg(a: &PyReadonlyArray1<'_, f64>, name: &str) -> PyResult<[f64; 3]> {
+    let g = flat(a, name, Some(3))?;
+    Ok([g[0], g[1], g[2]])
+}
+
+#[pymethods]
+impl DynamicMesh {
+    #[new]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        rest: PyReadonlyArray2<'_, f32>,
+        tets: PyReadonlyArray2<'_, u32>,
+        mass: PyReadonlyArray1<'_, f64>,
+        start: PyReadonlyArray2<'_, f32>,
+        k_edge: f64,
+        k_altitude: f64,
+        k_anchor: f64,
+        zeta: f64,
+        gravity: PyReadonlyArray1<'_, f64>,
+        max_substeps: usize,
+    ) -> PyResult<DynamicMesh> {
+        let r = rows::<f32, 3>(&rest, "rest", "float32")?;
+        let n = r.len();
+        let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+        check_indices(t, n, "tets")?;
+        let m = flat(&mass, "mass", Some(n))?;
+        if m.iter().any(|x| !(*x > 0.0)) {
+            return Err(PyValueError::new_err("mass: expected positive vertex masses in kg"));
+        }
+        let s = rows::<f32, 3>(&start, "start", "float32")?;
+        check_count("start", s.len(), n, "rows, one per vertex")?;
+        if [k_edge, k_altitude, k_anchor, zeta].iter().any(|k| !(*k >= 0.0)) {
+            return Err(PyValueError::new_err("k_edge, k_altitude, k_anchor, zeta: expected non-negative values"));
+        }
+        let mut params = MeshParams { k_edge, k_altitude, k_anchor, zeta, gravity: vec3_arg(&gravity, "gravity")?, ..Default::default() };
+        params.substeps.max_substeps = max_substeps.max(1);
+        let r64: Vec<[f64; 3]> = r.iter().map(|q| from_f32(*q)).collect();
+        let s64: Vec<[f64; 3]> = s.iter().map(|q| from_f32(*q)).collect();
+        Ok(DynamicMesh { mesh: mesh::DynamicMesh::new(&r64, t, m, &s64, params) })
+    }
+
+    /// step(kdsm (V,3) f32 skinned KDSM pose m, frame_dt s, extra_mass (V,) or (0,) f64 kg,
+    /// drag (V,) or (0,) f64 N·s/m, flow (V,3) or (0,3) f64 m/s) -> (vertices (V,3) f32, dict):
+    /// one frame toward `kdsm`; the dict holds substeps, cg_iterations, cg_residual and
+    /// max_offset (m, largest vertex distance from its KDSM twin).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        kdsm: PyReadonlyArray2<'py, f32>,
+        frame_dt: f64,
+        extra_mass: PyReadonlyArray1<'py, f64>,
+        drag: PyReadonlyArray1<'py, f64>,
+        flow: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let n = self.mesh.x.len();
+        let k = rows::<f32, 3>(&kdsm, "kdsm", "float32")?;
+        check_count("kdsm", k.len(), n, "rows, one per vertex")?;
+        if !(frame_dt > 0.0) {
+            return Err(PyValueError::new_err("frame_dt: expected a positive time step in seconds"));
+        }
+        let em = flat(&extra_mass, "extra_mass", None)?;
+        let dr = flat(&drag, "drag", None)?;
+        let fl = rows::<f64, 3>(&flow, "flow", "float64")?;
+        for (name, len) in [("extra_mass", em.len()), ("drag", dr.len()), ("flow", fl.len())] {
+            if len != 0 && len != n {
+                return Err(PyValueError::new_err(format!("{name}: expected {n} values (one per vertex) or none, got {len}")));
+            }
+        }
+        if em.iter().any(|x| !(*x >= 0.0)) || dr.iter().any(|x| !(*x >= 0.0)) {
+            return Err(PyValueError::new_err("extra_mass, drag: expected non-negative values"));
+        }
+        let mesh = &mut self.mesh;
+        let (x, r) = py.detach(|| {
+            let k64: Vec<[f64; 3]> = k.iter().map(|q| from_f32(*q)).collect();
+            let r = mesh.step_frame(&k64, frame_dt, em, dr, fl);
+            (mesh.x.iter().map(|p| to_f32(*p)).collect::<Vec<_>>(), r)
+        });
+        let d = PyDict::new(py);
+        d.set_item("substeps", r.substeps)?;
+        d.set_item("cg_iterations", r.cg_iterations)?;
+        d.set_item("cg_residual", r.cg_residual)?;
+        d.set_item("max_offset", r.max_offset)?;
+        Ok((to_numpy_rows(py, x)?, d).into_pyobject(py)?.into_any())
+    }
+
+    /// (V,3) f32: the current vertex positions, m.
+    #[getter]
+    fn vertices<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f32>>> {
+        to_numpy_rows(py, self.mesh.x.iter().map(|p| to_f32(*p)).collect())
+    }
+
+    /// (V,3) f64: the current vertex velocities, m/s.
+    #[getter]
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray2<f64>>> {
+        to_numpy_rows(py, self.mesh.v.clone())
+    }
+
+    /// Gravity, (3,) m/s²; settable between frames.
+    #[getter]
+    fn gravity(&self) -> [f64; 3] {
+        self.mesh.params.gravity
+    }
+
+    #[setter]
+    fn set_gravity(&mut self, g: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        self.mesh.params.gravity = vec3_arg(&g, "gravity")?;
+        Ok(())
+    }
+
+    /// Total energy, J (kinetic + edge + zero-length springs + gravity potential).
+    fn energy(&self) -> f64 {
+        self.mesh.energy()
+    }
+}
+
 /// Adds this file's classes to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<HairSim>()?;
+    m.add_class::<DynamicMesh>()?;
     Ok(())
 }

@@ -28,17 +28,19 @@ class SceneSpec:
 
 
 def _builders():
-    from kdsm.scenes import bear, carpet, mohawk, mohawk_dynamic
+    from kdsm.scenes import bear, bear_slosh, carpet, mohawk, mohawk_dynamic, mohawk_long
 
     return {"mohawk": mohawk.build, "bear": bear.build, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive,
-            "mohawk-dynamic": mohawk_dynamic.build}
+            "mohawk-dynamic": mohawk_dynamic.build, "mohawk-long": mohawk_long.build, "bear-slosh": bear_slosh.build}
 
 
 _DESCRIPTIONS = {
     "mohawk": "head and neck turning and nodding, 1,263 mohawk strands / 15,784 particles (2 s)",
     "bear": "quadruped trotting, fur over the body: 540,078 strands / 20,885,989 particles at --scale 1",
     "carpet": "dynamic: 2,145 upright strands / 113,693 particles brushed by a rod, every hair simulated",
-    "mohawk-dynamic": "dynamic: the mohawk's hairs simulated, with shape preserving guides and soft constraints",
+    "mohawk-dynamic": "dynamic: the mohawk on a dynamic KDSM, its hairs simulated with shape preserving guides",
+    "mohawk-long": "dynamic: 9,703 long strands / 69,439 particles on the mohawk head, dynamic KDSM + simulated hairs",
+    "bear-slosh": "dynamic: the bear shaking itself, fur hardbound to a sloshing dynamic KDSM (demo --scale 0.01)",
     "carpet-adaptive": "dynamic: the carpet with at most 150 hairs simulated at once (adaptive activation)",
 }
 

@@ -103,15 +103,16 @@ def animation(frames: int) -> tuple[np.ndarray, np.ndarray]:
     return rot, trans
 
 
-def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES):
-    """Body and full-body fur; round(540078 * scale) strands, round(20885989 * scale) particles."""
+def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES, motion=animation):
+    """Body and full-body fur; round(540078 * scale) strands, round(20885989 * scale) particles.
+    `motion(frames)` gives the animation as (rotations (F,J,3,3), local translations (F,J,3))."""
     from kdsm.scenes import SceneSpec
 
     s = solid()
     vertices, triangles = s.mesh(SPACING)
     weights = s.skin_weights(vertices, JOINTS, falloff=0.04)
     skeleton = Skeleton(names=list(JOINTS), parents=PARENTS.copy(), bind_world=bind_pose(PARENTS, REST))
-    rot, trans = animation(frames)
+    rot, trans = motion(frames)
     body = Body(
         rest_vertices=vertices, triangles=triangles, skeleton=skeleton, skin_weights=weights,
         joint_world=forward_kinematics(PARENTS, REST, rot, trans), fps=FPS, name="bear",
