@@ -178,8 +178,10 @@ def dynamic_frames(ctx: FrameContext, frames: list[int], cfg: dict):
 
     def deform(frame, skinned):
         if state["mesh"] is None:
-            state["mesh"] = dynamics.DynamicKdsm(ctx.kdsm, cfg["mesh"], skinned, dt)
-            x, rep = state["mesh"].vertices, {"substeps": 0, "cg_iterations": 0, "max_offset": 0.0}
+            state["mesh"] = dynamics.DynamicKdsm(ctx.kdsm, cfg["mesh"], skinned, dt)  # settled by its preroll
+            x = state["mesh"].vertices
+            rep = {"substeps": 0, "cg_iterations": 0,
+                   "max_offset": float(np.linalg.norm(x.astype(np.float64) - skinned, axis=1).max())}
         else:
             x, rep = state["mesh"].step(skinned, dt)
         if not np.isfinite(x).all():

@@ -11,7 +11,7 @@ from kdsm.scenes import bear
 from kdsm.scenes.skeleton import rotation
 
 SHAKE_HZ = 2.5
-ROLL = 0.35  # torso roll amplitude, radians
+ROLL = 0.25  # torso roll amplitude, radians (more folds the skin of the legs into the torso)
 # Heavier than the mohawk's KDSM (a water-logged coat): a centimetre of sag, a visible lag.
 MESH = {"density": 800.0, "preroll": 12}
 
