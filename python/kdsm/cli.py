@@ -9,7 +9,7 @@ from pathlib import Path
 from kdsm.errors import KdsmError
 
 DEFAULT_DEMO = "bear"
-DEFAULT_DEMO_SCALE = {"bear": 0.01}
+DEFAULT_DEMO_SCALE = {"bear": 0.01, "bear-slosh": 0.01}
 
 
 def _frames_arg(text: str) -> tuple[int | None, int | None]:
@@ -126,6 +126,12 @@ def main(argv: list[str] | None = None) -> int:
 
                 spec = load_inputs(sf)
                 builder = spec.build_kdsm
+            from kdsm import dynamics
+
+            try:
+                dynamics.config(spec.body.extras, sf.hair_mode)
+            except KdsmError as e:
+                raise KdsmError(f"{sf.path}: {e} (scene '{sf.builtin or spec.name}')") from None
             total = spec.body.frame_count
             if args.frames is not None:
                 frames = _frame_list(args.frames[0], args.frames[1], total)
@@ -135,7 +141,8 @@ def main(argv: list[str] | None = None) -> int:
                 frames = None
             out = args.out or sf.out_dir or Path("out") / sf.path.stem
             options = RunOptions(frames=frames, cell_size=sf.cell_size, thickness=sf.thickness, repair=sf.repair,
-                                 preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height)
+                                 preview=sf.preview, preview_pngs=sf.preview_pngs, width=sf.width, height=sf.height,
+                                 mode=sf.hair_mode)
             if builder is not None:
                 options.extra["build_kdsm"] = builder
         options.workers, options.scheduler, options.overwrite = args.workers, args.scheduler, args.overwrite

@@ -33,7 +33,7 @@
     tet_mesh = "cage.vtk"  # a user tet mesh (any format meshio reads) instead of the lattice
 
     [hair]
-    mode = "kinematic"
+    mode = "kinematic"     # or strands, dynamic-mesh, dynamic-mesh+strands (default: the scene's)
     thickness = 0.0003     # hair-to-skin distance, m (default: 1e-3 x body size)
 
     [output]
@@ -60,7 +60,7 @@ _SCHEMA: dict[str, dict[str, tuple[type | tuple, bool]]] = {
     "output": {"dir": (str, False), "preview": (bool, False), "preview_pngs": (int, False),
                "width": (int, False), "height": (int, False)},
 }
-_HAIR_MODES = ("kinematic", "strands")
+_HAIR_MODES = ("kinematic", "strands", "dynamic-mesh", "dynamic-mesh+strands")  # kdsm.dynamics.MODES
 _NUMBER = (int, float)
 _VEC3 = "vec3"
 _SCHEMA["scene"]["builtin"] = (str, False)
@@ -91,7 +91,7 @@ class SceneFile:
     end: int | None = None
     cell_size: float | None = None
     repair: bool = True
-    hair_mode: str = "kinematic"
+    hair_mode: str | None = None  # None: the scene's own mode
     thickness: float | None = None
     out_dir: Path | None = None
     preview: bool = True
@@ -241,8 +241,8 @@ def load_scene_file(path: str | Path) -> SceneFile:
         raise KdsmError(f"{path}: kdsm.cell_size: expected a positive length in metres, found {cell}")
     scene.cell_size = None if cell is None else float(cell)
     scene.repair = bool(get("kdsm", "repair", True))
-    scene.hair_mode = get("hair", "mode", "kinematic")
-    if scene.hair_mode not in _HAIR_MODES:
+    scene.hair_mode = get("hair", "mode")
+    if scene.hair_mode is not None and scene.hair_mode not in _HAIR_MODES:
         raise KdsmError(f"{path}: hair.mode: expected one of {', '.join(_HAIR_MODES)}, found {scene.hair_mode!r}")
     th = get("hair", "thickness")
     if th is not None and not (th >= 0 and th < float("inf")):
