@@ -77,7 +77,28 @@ pub fn kinematic_step(
     params: &KinematicParams,
     out: &mut [[f32; 3]],
 ) -> KinematicReport {
-    let offsets = strands.strand_offsets;
+    let target = |i: usize| {
+        (reconstruct_one(kdsm_vertices, tets[strands.tet[i] as usize], strands.bary[i]), strands.rest_lengths[i])
+    };
+    kinematic_sweep(strands.strand_offsets, roots, body, params, &target, out)
+}
+
+/// The length-preservation and pushout sweep of [`kinematic_step`] on any per-particle
+/// target: `target(i)` gives particle i's target position (m) and the rest length of the
+/// segment ending at it (m; ignored at roots). `strand_offsets` #S + 1 CSR offsets, `roots`
+/// #S by 3 (m), `out` #P by 3 (m). Parallel over blocks of strands, deterministic.
+pub fn kinematic_sweep<F>(
+    strand_offsets: &[u32],
+    roots: &[[f32; 3]],
+    body: Option<PushoutBody>,
+    params: &KinematicParams,
+    target: &F,
+    out: &mut [[f32; 3]],
+) -> KinematicReport
+where
+    F: Fn(usize) -> ([f32; 3], f32) + Sync,
+{
+    let offsets = strand_offsets;
     let strand_count = offsets.len().saturating_sub(1);
     assert_eq!(roots.len(), strand_count, "one root per strand");
     assert_eq!(out.len(), *offsets.last().unwrap_or(&0) as usize, "one output per particle");
@@ -101,7 +122,7 @@ pub fn kinematic_step(
             let mut report = KinematicReport::default();
             for s in s0..s1 {
                 let (a, b) = (offsets[s] as usize, offsets[s + 1] as usize);
-                sweep_strand(kdsm_vertices, tets, strands, roots[s], a, b, &mut block[a - base..b - base], body, params, &mut report);
+                sweep_strand(target, roots[s], a, b, &mut block[a - base..b - base], body, params, &mut report);
             }
             report
         })
@@ -157,10 +178,8 @@ fn onto_offset_plane(prev: [f32; 3], l: f32, y: [f32; 3], n: [f32; 3], push: f32
 }
 
 #[allow(clippy::too_many_arguments)]
-fn sweep_strand(
-    verts: &[[f32; 3]],
-    tets: &[[u32; 4]],
-    strands: &EmbeddedStrands,
+fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32)>(
+    target: &F,
     root: [f32; 3],
     a: usize,
     b: usize,
@@ -182,8 +201,7 @@ fn sweep_strand(
     for i in a + 1..b {
         let k = i - a;
         let prev = out[k - 1];
-        let l = strands.rest_lengths[i];
-        let x = reconstruct_one(verts, tets[strands.tet[i] as usize], strands.bary[i]);
+        let (x, l) = target(i);
         let mut y = on_sphere(prev, sub(x, prev), l, last_dir);
         if let Some(body) = body {
             // The signed distance at the final y when a query already told it.

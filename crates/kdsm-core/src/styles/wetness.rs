@@ -1,0 +1,174 @@
+//! Wetness over time and the lag of the look behind it (the interpolation speed).
+//!
+//! The water is a piecewise-linear curve `C(t)` (keys `times`, s, and `values`), held
+//! constant outside its keys: a wetness over time (`C` ∈ [0, 1]) or a water line height (m).
+//! A particle p sees the water `u_p(t) = clamp(scale · (C(t) − level_p), 0, 1)`: with a
+//! height curve, `level_p` the particle's rest height and `1/scale` the wetting band (m),
+//! that is a rising water line; with `level_p = 0`, `scale = 1`, a wetness curve.
+//!
+//! The particle's look follows its water with a first-order lag of speed `k_p` (1/s):
+//! `dℓ/dt = k_p (u_p − ℓ)`, `ℓ = u_p` before the first key. Because `u_p` is piecewise linear
+//! in t (the curve's keys plus the clamp's crossing times), ℓ has an exact closed form on each
+//! piece, so any frame's look is computed alone from the curve, in O(#keys) per particle:
+//! frames stay independent and parallel. `k_p = ∞` means no lag (ℓ = u_p).
+use rayon::prelude::*;
+
+/// A piecewise-linear curve over time, held constant before the first and after the last key.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    /// Key times, s, strictly increasing, at least one.
+    pub times: Vec<f32>,
+    /// Values at the keys (wetness, or water-line height in m).
+    pub values: Vec<f32>,
+}
+
+impl Curve {
+    /// The curve's value at `t` (s).
+    pub fn at(&self, t: f64) -> f64 {
+        let (ts, vs) = (&self.times, &self.values);
+        let n = ts.len();
+        if t <= ts[0] as f64 {
+            return vs[0] as f64;
+        }
+        if t >= ts[n - 1] as f64 {
+            return vs[n - 1] as f64;
+        }
+        let i = ts.partition_point(|&x| (x as f64) <= t) - 1;
+        let (t0, t1) = (ts[i] as f64, ts[i + 1] as f64);
+        let f = (t - t0) / (t1 - t0);
+        vs[i] as f64 + f * (vs[i + 1] as f64 - vs[i] as f64)
+    }
+
+    /// Whether the curve is usable: as many values as times, at least one key, finite,
+    /// strictly increasing times.
+    pub fn is_valid(&self) -> bool {
+        !self.times.is_empty()
+            && self.times.len() == self.values.len()
+            && self.times.iter().chain(&self.values).all(|x| x.is_finite())
+            && self.times.windows(2).all(|w| w[1] > w[0])
+    }
+}
+
+/// The look after following a linear input from `u0` to `u1` over `dt` s at speed `k` (1/s),
+/// starting at `l0`: `u1 − (u1 − u0)(1 − e)/(k dt) + (l0 − u0) e`, `e = exp(−k dt)`.
+#[inline]
+fn follow(l0: f64, u0: f64, u1: f64, dt: f64, k: f64) -> f64 {
+    if dt <= 0.0 {
+        return l0;
+    }
+    if !k.is_finite() {
+        return u1;
+    }
+    let x = k * dt;
+    let e = (-x).exp();
+    // (1 − e)/x, with its series near 0 (x = 0: no motion at all).
+    let g = if x < 1e-6 { 1.0 - 0.5 * x } else { -(-x).exp_m1() / x };
+    u1 - (u1 - u0) * g + (l0 - u0) * e
+}
+
+/// The lagged look ℓ at time `t` (s) of a particle with water `clamp(scale·(C − level), 0, 1)`
+/// and speed `k` (1/s; ∞: no lag, ≤ 0: the look never moves from its start).
+pub fn lagged(curve: &Curve, scale: f64, level: f64, k: f64, t: f64) -> f64 {
+    let u = |c: f64| (scale * (c - level)).clamp(0.0, 1.0);
+    let ts = &curve.times;
+    let t_start = ts[0] as f64;
+    let mut l = u(curve.values[0] as f64);
+    if t <= t_start || !k.is_finite() {
+        return if k.is_finite() { l } else { u(curve.at(t)) };
+    }
+    let k = k.max(0.0);
+    for i in 0..ts.len() - 1 {
+        let (t0, t1) = (ts[i] as f64, (ts[i + 1] as f64).min(t));
+        if t1 <= t0 {
+            break;
+        }
+        let (c0, c1) = (curve.values[i] as f64, curve.at(t1));
+        // Split [t0, t1] where scale·(C − level) crosses 0 and 1, so u is linear on each piece.
+        let mut cuts = [t0, t0, t0, t1];
+        let mut n = 1;
+        let a0 = scale * (c0 - level);
+        let a1 = scale * (c1 - level);
+        if a1 != a0 {
+            let mut xs = [(0.0 - a0) / (a1 - a0), (1.0 - a0) / (a1 - a0)];
+            if xs[0] > xs[1] {
+                xs.swap(0, 1);
+            }
+            for x in xs {
+                if x > 0.0 && x < 1.0 {
+                    cuts[n] = t0 + x * (t1 - t0);
+                    n += 1;
+                }
+            }
+        }
+        cuts[n] = t1;
+        let c_at = |tt: f64| c0 + (c1 - c0) * if t1 > t0 { (tt - t0) / (t1 - t0) } else { 0.0 };
+        for j in 0..n {
+            let (ta, tb) = (cuts[j], cuts[j + 1]);
+            l = follow(l, u(c_at(ta)), u(c_at(tb)), tb - ta, k);
+        }
+        if ts[i + 1] as f64 >= t {
+            return l;
+        }
+    }
+    // Past the last key the water is constant: relax toward it.
+    let t_end = *ts.last().unwrap() as f64;
+    let ue = u(*curve.values.last().unwrap() as f64);
+    follow(l, ue, ue, t - t_end, k)
+}
+
+/// [`lagged`] for every particle: `level` #P and `speed` #P (1/s); writes `out` #P ∈ [0, 1].
+pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t: f64, out: &mut [f32]) {
+    assert_eq!(level.len(), out.len(), "one level per particle");
+    assert_eq!(speed.len(), out.len(), "one speed per particle");
+    out.par_iter_mut().with_min_len(4096).zip(level.par_iter().zip(speed.par_iter())).for_each(|(o, (&lv, &k))| {
+        *o = lagged(curve, scale as f64, lv as f64, k as f64, t).clamp(0.0, 1.0) as f32;
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Forward Euler with tiny steps, the reference for the closed form.
+    fn integrate(curve: &Curve, scale: f64, level: f64, k: f64, t: f64) -> f64 {
+        let u = |tt: f64| (scale * (curve.at(tt) - level)).clamp(0.0, 1.0);
+        let t0 = curve.times[0] as f64;
+        let mut l = u(t0);
+        let n = 200_000;
+        let h = (t - t0) / n as f64;
+        for i in 0..n {
+            let tt = t0 + i as f64 * h;
+            // Midpoint for second-order accuracy.
+            let lm = l + 0.5 * h * k * (u(tt) - l);
+            l += h * k * (u(tt + 0.5 * h) - lm);
+        }
+        l
+    }
+
+    #[test]
+    fn closed_form_matches_integration_through_clamps_and_keys() {
+        let water = Curve { times: vec![0.0, 1.0, 1.5, 2.0], values: vec![0.0, 0.6, 0.6, 1.2] };
+        for &(level, k) in &[(0.1, 2.0), (0.5, 0.7), (0.9, 8.0), (-0.2, 3.0)] {
+            for &t in &[0.3, 1.0, 1.7, 2.0, 3.0] {
+                let a = lagged(&water, 5.0, level, k, t);
+                let b = integrate(&water, 5.0, level, k, t);
+                assert!((a - b).abs() < 1e-5, "level {level} k {k} t {t}: {a} vs {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn faster_speed_follows_rising_water_more_closely() {
+        let water = Curve { times: vec![0.0, 2.0], values: vec![0.0, 1.0] };
+        for &t in &[0.5, 1.0, 1.5, 2.0, 2.5] {
+            let u = (water.at(t)).clamp(0.0, 1.0);
+            let mut prev = -1.0;
+            for &k in &[0.0, 0.5, 1.0, 2.0, 8.0, f64::INFINITY] {
+                let l = lagged(&water, 1.0, 0.0, k, t);
+                assert!(l >= prev - 1e-12 && l <= u + 1e-12, "t {t} k {k}: {l} (prev {prev}, water {u})");
+                prev = l;
+            }
+            assert_eq!(lagged(&water, 1.0, 0.0, f64::INFINITY, t), u);
+        }
+    }
+}
