@@ -233,24 +233,35 @@ fn kinematic_step<'py>(
     let report = py.detach(|| {
         let strands = kinematic::EmbeddedStrands { strand_offsets: off, rest_lengths: rl, tet: e, bary: b };
         let params = kinematic::KinematicParams { thickness, pushout_iterations };
-        if bt.is_empty() {
-            return kinematic::kinematic_step(v, t, &strands, r, None, &params, &mut out);
-        }
-        let distance = BodyDistance::new(bv, bt);
-        let (lo, hi) = bounds_of(bv);
-        let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
-        // Finer cells skip more particles but cost more exact queries at the band: scale
-        // the grid with the particle count (16 to 256 cells along the longest axis).
-        let per_axis = ((p as f64).cbrt() * 1.5).round().clamp(16.0, 256.0) as f32;
-        let bounds = DistanceBounds::new(&distance, bv, bt, 2.0 * thickness + 0.02 * extent, extent / per_axis);
-        let body = kinematic::PushoutBody { distance: &distance, bounds: &bounds };
-        kinematic::kinematic_step(v, t, &strands, r, Some(body), &params, &mut out)
+        with_pushout_body(bv, bt, thickness, p, |body| kinematic::kinematic_step(v, t, &strands, r, body, &params, &mut out))
     });
     let d = PyDict::new(py);
     d.set_item("max_length_error", report.max_length_error)?;
     d.set_item("max_penetration", report.max_penetration)?;
     d.set_item("pushed", report.pushed)?;
     Ok((to_numpy_rows(py, out)?, d).into_pyobject(py)?.into_any())
+}
+
+/// Runs `f` with the pushout body of the deformed body mesh (`bv` #N by 3, `bt` #M by 3; None
+/// when it has no triangles), its distance bounds sized for `particles` particles.
+pub(crate) fn with_pushout_body<R>(
+    bv: &[[f32; 3]],
+    bt: &[[u32; 3]],
+    thickness: f32,
+    particles: usize,
+    f: impl FnOnce(Option<kinematic::PushoutBody>) -> R,
+) -> R {
+    if bt.is_empty() {
+        return f(None);
+    }
+    let distance = BodyDistance::new(bv, bt);
+    let (lo, hi) = bounds_of(bv);
+    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
+    // Finer cells skip more particles but cost more exact queries at the band: scale
+    // the grid with the particle count (16 to 256 cells along the longest axis).
+    let per_axis = ((particles as f64).cbrt() * 1.5).round().clamp(16.0, 256.0) as f32;
+    let bounds = DistanceBounds::new(&distance, bv, bt, 2.0 * thickness + 0.02 * extent, extent / per_axis);
+    f(Some(kinematic::PushoutBody { distance: &distance, bounds: &bounds }))
 }
 
 fn bounds_of(v: &[[f32; 3]]) -> ([f32; 3], [f32; 3]) {

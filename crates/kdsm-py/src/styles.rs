@@ -1,0 +1,295 @@
+//! Bindings of `kdsm_core::styles`: blendshape hair, lagged wetness, attribute blending and
+//! the style makers (clump, matte, sag). Conversions and checks only.
+use kdsm_core::geometry::body_distance::BodyDistance;
+use kdsm_core::hair::kinematic::KinematicParams;
+use kdsm_core::styles::{attributes, blend, clump, matte, ramp, sag, wetness};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, to_numpy_rows};
+use crate::core::with_pushout_body;
+
+/// CSR strand offsets from 0 to `p`, non-decreasing.
+fn strand_offsets<'a>(arr: &'a PyReadonlyArray1<'_, u32>, p: usize) -> PyResult<&'a [u32]> {
+    let off = flat(arr, "strand_offsets", None)?;
+    if off.is_empty() || off[0] != 0 || *off.last().unwrap() as usize != p || off.windows(2).any(|w| w[1] < w[0]) {
+        return Err(PyValueError::new_err(format!(
+            "strand_offsets: expected non-decreasing offsets from 0 to {p} (the particle count)")));
+    }
+    Ok(off)
+}
+
+fn knots_of<'a>(arr: &'a PyReadonlyArray1<'_, f32>) -> PyResult<&'a [f32]> {
+    let k = flat(arr, "knots", None)?;
+    if !ramp::valid_knots(k) {
+        return Err(PyValueError::new_err("knots: expected a non-empty, finite, strictly increasing ramp"));
+    }
+    Ok(k)
+}
+
+/// One frame of blendshape hair: every style (lists of (P,) tet, (P,3) bary, (P,) rest
+/// lengths) through the deformed KDSM, blended by `wetness` (P,) along `knots` (S,), then
+/// length preservation and pushout. Returns ((P,3) float32 points, report dict).
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn style_blend_step<'py>(
+    py: Python<'py>,
+    kdsm_vertices: PyReadonlyArray2<'py, f32>,
+    tets: PyReadonlyArray2<'py, u32>,
+    strand_offsets_: PyReadonlyArray1<'py, u32>,
+    style_tet: Vec<PyReadonlyArray1<'py, u32>>,
+    style_bary: Vec<PyReadonlyArray2<'py, f32>>,
+    style_rest_lengths: Vec<PyReadonlyArray1<'py, f32>>,
+    knots: PyReadonlyArray1<'py, f32>,
+    wetness: PyReadonlyArray1<'py, f32>,
+    roots: PyReadonlyArray2<'py, f32>,
+    body_vertices: PyReadonlyArray2<'py, f32>,
+    body_triangles: PyReadonlyArray2<'py, u32>,
+    thickness: f32,
+    pushout_iterations: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let v = rows::<f32, 3>(&kdsm_vertices, "kdsm_vertices", "float32")?;
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    check_indices(t, v.len(), "tets")?;
+    let k = knots_of(&knots)?;
+    let w = flat(&wetness, "wetness", None)?;
+    let p = w.len();
+    let off = strand_offsets(&strand_offsets_, p)?;
+    let n = k.len();
+    check_count("style_tet", style_tet.len(), n, "arrays, one per knot")?;
+    check_count("style_bary", style_bary.len(), n, "arrays, one per knot")?;
+    check_count("style_rest_lengths", style_rest_lengths.len(), n, "arrays, one per knot")?;
+    let mut styles = Vec::with_capacity(n);
+    for s in 0..n {
+        let e = flat(&style_tet[s], "style_tet", Some(p))?;
+        check_index_list(e, t.len(), "style_tet", "tets")?;
+        let b = rows::<f32, 3>(&style_bary[s], "style_bary", "float32")?;
+        check_count("style_bary", b.len(), p, "rows, one per particle")?;
+        let l = flat(&style_rest_lengths[s], "style_rest_lengths", Some(p))?;
+        styles.push(blend::StyleEmbedding { tet: e, bary: b, rest_lengths: l });
+    }
+    let r = rows::<f32, 3>(&roots, "roots", "float32")?;
+    check_count("roots", r.len(), off.len() - 1, "rows, one per strand")?;
+    let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
+    let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
+    check_indices(bt, bv.len(), "body_triangles")?;
+    if !(thickness >= 0.0) {
+        return Err(PyValueError::new_err(format!("thickness: expected a non-negative length, got {thickness}")));
+    }
+    let mut out = vec![[0f32; 3]; p];
+    let report = py.detach(|| {
+        let params = KinematicParams { thickness, pushout_iterations };
+        with_pushout_body(bv, bt, thickness, p, |body| blend::blend_step(v, t, off, &styles, k, w, r, body, &params, &mut out))
+    });
+    let d = PyDict::new(py);
+    d.set_item("max_length_error", report.max_length_error)?;
+    d.set_item("max_penetration", report.max_penetration)?;
+    d.set_item("pushed", report.pushed)?;
+    Ok((to_numpy_rows(py, out)?, d).into_pyobject(py)?.into_any())
+}
+
+/// (P,) float32: each particle's lagged look at time `t` (s) for the water curve (`times`,
+/// `values`), `clamp(scale·(C − level), 0, 1)` followed at `speed` (P,) 1/s (inf: no lag).
+#[pyfunction]
+fn lagged_wetness<'py>(
+    py: Python<'py>,
+    times: Vec<f32>,
+    values: Vec<f32>,
+    scale: f32,
+    level: PyReadonlyArray1<'py, f32>,
+    speed: PyReadonlyArray1<'py, f32>,
+    t: f64,
+) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    let curve = wetness::Curve { times, values };
+    if !curve.is_valid() {
+        return Err(PyValueError::new_err("curve: expected as many values as times, finite, times strictly increasing"));
+    }
+    if !scale.is_finite() || !t.is_finite() {
+        return Err(PyValueError::new_err("scale and t must be finite"));
+    }
+    let lv = flat(&level, "level", None)?;
+    let sp = flat(&speed, "speed", Some(lv.len()))?;
+    let mut out = vec![0f32; lv.len()];
+    py.detach(|| wetness::lagged_wetness(&curve, scale, lv, sp, t, &mut out));
+    Ok(PyArray1::from_vec(py, out))
+}
+
+/// (P,C) float32: per-particle attributes, the ramp blend at `wetness` (P,) of the styles'
+/// rows of `values` (S,C) along `knots` (S,).
+#[pyfunction]
+fn blend_attributes<'py>(
+    py: Python<'py>,
+    knots: PyReadonlyArray1<'py, f32>,
+    values: PyReadonlyArray2<'py, f32>,
+    wetness: PyReadonlyArray1<'py, f32>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let k = knots_of(&knots)?;
+    let shape = values.shape().to_vec();
+    check_count("values", shape[0], k.len(), "rows, one per knot")?;
+    let c = shape[1];
+    let vals = contiguous(&values, "values")?;
+    let w = flat(&wetness, "wetness", None)?;
+    let mut out = vec![0f32; w.len() * c];
+    py.detach(|| attributes::blend_attributes(k, vals, c, w, &mut out));
+    Ok(PyArray1::from_vec(py, out).reshape([w.len(), c])?.into_any())
+}
+
+/// (C,) uint32: cluster-centre strands about `spacing` m apart among `roots` (S,3).
+#[pyfunction]
+fn clump_centres<'py>(py: Python<'py>, roots: PyReadonlyArray2<'py, f32>, spacing: f32) -> PyResult<Bound<'py, PyArray1<u32>>> {
+    let r = rows::<f32, 3>(&roots, "roots", "float32")?;
+    if !(spacing > 0.0 && spacing.is_finite()) {
+        return Err(PyValueError::new_err(format!("spacing: expected a positive length, got {spacing}")));
+    }
+    let c = py.detach(|| clump::centres_by_spacing(r, spacing));
+    Ok(PyArray1::from_vec(py, c))
+}
+
+/// (S,) uint32: for each root (S,3), the position in `centres` of the nearest centre root.
+#[pyfunction]
+fn clump_assign<'py>(py: Python<'py>, roots: PyReadonlyArray2<'py, f32>, centres: PyReadonlyArray1<'py, u32>) -> PyResult<Bound<'py, PyArray1<u32>>> {
+    let r = rows::<f32, 3>(&roots, "roots", "float32")?;
+    let c = flat(&centres, "centres", None)?;
+    if c.is_empty() {
+        return Err(PyValueError::new_err("centres: expected at least one cluster centre"));
+    }
+    check_index_list(c, r.len(), "centres", "strands")?;
+    let a = py.detach(|| clump::assign_nearest(r, c));
+    Ok(PyArray1::from_vec(py, a))
+}
+
+/// (P,3) float32: the groom (`points` (P,3), `strand_offsets`) clumped toward each strand's
+/// centre strand `centre_of` (S,), `strength` at the tip growing as t^`profile`.
+#[pyfunction]
+fn clump_strands<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f32>,
+    strand_offsets_: PyReadonlyArray1<'py, u32>,
+    centre_of: PyReadonlyArray1<'py, u32>,
+    strength: f32,
+    profile: f32,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = rows::<f32, 3>(&points, "points", "float32")?;
+    let off = strand_offsets(&strand_offsets_, pts.len())?;
+    let c = flat(&centre_of, "centre_of", Some(off.len() - 1))?;
+    check_index_list(c, off.len() - 1, "centre_of", "strands")?;
+    if !(0.0..=1.0).contains(&strength) || !(profile > 0.0) {
+        return Err(PyValueError::new_err("strength must be in [0, 1] and profile positive"));
+    }
+    let mut out = vec![[0f32; 3]; pts.len()];
+    py.detach(|| clump::clump(pts, off, c, &clump::ClumpParams { strength, profile }, &mut out));
+    Ok(to_numpy_rows(py, out)?.into_any())
+}
+
+/// (P,3) float32: the groom matted onto the body (`body_vertices` (N,3), `body_triangles`
+/// (M,3)) at `offset` m, `strength` of the way, lengths kept.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn matte_strands<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f32>,
+    strand_offsets_: PyReadonlyArray1<'py, u32>,
+    body_vertices: PyReadonlyArray2<'py, f32>,
+    body_triangles: PyReadonlyArray2<'py, u32>,
+    offset: f32,
+    strength: f32,
+    iterations: usize,
+) -> PyResult<Bound<'py, PyAny>> {
+    let pts = rows::<f32, 3>(&points, "points", "float32")?;
+    let off = strand_offsets(&strand_offsets_, pts.len())?;
+    let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
+    let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
+    check_indices(bt, bv.len(), "body_triangles")?;
+    if bt.is_empty() {
+        return Err(PyValueError::new_err("body_triangles: matting needs a body mesh"));
+    }
+    if !(offset >= 0.0) || !(0.0..=1.0).contains(&strength) {
+        return Err(PyValueError::new_err("offset must be non-negative and strength in [0, 1]"));
+    }
+    let mut out = vec![[0f32; 3]; pts.len()];
+    py.detach(|| {
+        let body = BodyDistance::new(bv, bt);
+        let params = matte::MatteParams { offset, strength, iterations, ..Default::default() };
+        matte::matte(pts, off, &body, &params, &mut out)
+    });
+    Ok(to_numpy_rows(py, out)?.into_any())
+}
+
+/// (V,) float64: hair mass at each KDSM vertex, kg, from the embedding (`tet` (P,), `bary`
+/// (P,3)) and `particle_mass` kg.
+#[pyfunction]
+fn sag_vertex_mass<'py>(
+    py: Python<'py>,
+    vertex_count: usize,
+    tets: PyReadonlyArray2<'py, u32>,
+    tet: PyReadonlyArray1<'py, u32>,
+    bary: PyReadonlyArray2<'py, f32>,
+    particle_mass: f64,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    check_indices(t, vertex_count, "tets")?;
+    let b = rows::<f32, 3>(&bary, "bary", "float32")?;
+    let e = flat(&tet, "tet", Some(b.len()))?;
+    check_index_list(e, t.len(), "tet", "tets")?;
+    let m = py.detach(|| sag::hair_mass_at_vertices(vertex_count, t, e, b, particle_mass));
+    Ok(PyArray1::from_vec(py, m))
+}
+
+/// Settles the dynamic mesh of the KDSM (`rest` (V,3), `tets`) under gravity with dry mass
+/// `mass` (V,) kg and water `water` (V,) kg for `frames` frames of `frame_dt` s, the
+/// zero-length springs to the reference pose of stiffness `k_anchor` N (edge and altitude
+/// springs: the paper's). Returns
+/// ((V,3) float32 settled vertices, report dict).
+#[pyfunction]
+fn sag_settle<'py>(
+    py: Python<'py>,
+    rest: PyReadonlyArray2<'py, f32>,
+    tets: PyReadonlyArray2<'py, u32>,
+    mass: PyReadonlyArray1<'py, f64>,
+    water: PyReadonlyArray1<'py, f64>,
+    frames: usize,
+    frame_dt: f64,
+    k_anchor: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let v = rows::<f32, 3>(&rest, "rest", "float32")?;
+    let t = rows::<u32, 4>(&tets, "tets", "uint32")?;
+    check_indices(t, v.len(), "tets")?;
+    let m = flat(&mass, "mass", Some(v.len()))?;
+    let w = flat(&water, "water", Some(v.len()))?;
+    if m.iter().any(|x| !(*x > 0.0)) || w.iter().any(|x| !(*x >= 0.0)) {
+        return Err(PyValueError::new_err("mass: expected positive masses (kg); water: non-negative"));
+    }
+    if !(k_anchor > 0.0) {
+        return Err(PyValueError::new_err(format!("k_anchor: expected a positive stiffness, got {k_anchor}")));
+    }
+    if !(frame_dt > 0.0) {
+        return Err(PyValueError::new_err(format!("frame_dt: expected a positive time step, got {frame_dt}")));
+    }
+    let (x, report) = py.detach(|| {
+        let mut params = sag::SagParams { frames, frame_dt, ..Default::default() };
+        params.mesh.k_anchor = k_anchor;
+        sag::settle(v, t, m, w, &params)
+    });
+    let d = PyDict::new(py);
+    d.set_item("max_offset", report.max_offset)?;
+    d.set_item("substeps", report.substeps)?;
+    d.set_item("cg_iterations", report.cg_iterations)?;
+    d.set_item("cg_residual", report.cg_residual)?;
+    Ok((to_numpy_rows(py, x)?, d).into_pyobject(py)?.into_any())
+}
+
+/// Adds this file's functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(style_blend_step, m)?)?;
+    m.add_function(wrap_pyfunction!(lagged_wetness, m)?)?;
+    m.add_function(wrap_pyfunction!(blend_attributes, m)?)?;
+    m.add_function(wrap_pyfunction!(clump_centres, m)?)?;
+    m.add_function(wrap_pyfunction!(clump_assign, m)?)?;
+    m.add_function(wrap_pyfunction!(clump_strands, m)?)?;
+    m.add_function(wrap_pyfunction!(matte_strands, m)?)?;
+    m.add_function(wrap_pyfunction!(sag_vertex_mass, m)?)?;
+    m.add_function(wrap_pyfunction!(sag_settle, m)?)?;
+    Ok(())
+}
