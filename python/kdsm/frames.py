@@ -39,6 +39,7 @@ class FrameContext:
     thickness: float
     repair: bool = True
     camera: dict | None = None
+    styles: object | None = None  # kdsm.styles.StyleRun: blendshape hair instead of one embedding
 
     def __setstate__(self, state):
         # Serializers (Dask's among them) may hand arrays back unaligned; the engine reads
@@ -110,9 +111,20 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None):
         body_vertices = skin_body(ctx.body, frame)
     with t.stage("skin_kdsm"):
         sk = skin_kdsm(ctx.kdsm, ctx.body, frame, repair=ctx.repair)
-    with t.stage("kinematic"):
-        hair, report = kinematic_step(sk.vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
-                                      thickness=ctx.thickness, rest_lengths=ctx.rest_lengths)
+    if ctx.styles is not None:
+        from kdsm.kinematic import KinematicReport
+
+        with t.stage("wetness"):
+            wet = ctx.styles.wetness(ctx.groom, frame)
+        with t.stage("styles"):
+            hair, rep = ctx.styles.styles.blend(sk.vertices, ctx.kdsm, ctx.groom, wet, body_vertices, ctx.body,
+                                                thickness=ctx.thickness,
+                                                pushout_iterations=ctx.styles.pushout_iterations)
+        report = KinematicReport(float(rep["max_length_error"]), float(rep["max_penetration"]), int(rep["pushed"]))
+    else:
+        with t.stage("kinematic"):
+            hair, report = kinematic_step(sk.vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
+                                          thickness=ctx.thickness, rest_lengths=ctx.rest_lengths)
     if not np.isfinite(hair).all():
         raise KdsmError(f"frame {frame}: the kinematic step produced non-finite positions")
     stats = {
@@ -125,6 +137,9 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None):
         "inverted_tets_skinned": sk.inverted_skinned,
         "inverted_tets_repaired": sk.inverted_repaired,
     }
+    if ctx.styles is not None:
+        stats["wetness"] = {"mean": float(wet.mean()), "max": float(wet.max())}
+        ctx.styles.last = (frame, wet)  # the frame's look, for its primvars
     return body_vertices, hair, sk.vertices, stats
 
 
@@ -133,9 +148,15 @@ def write_frame(ctx: FrameContext, run_dir: Path, frame: int, body_vertices, hai
     """Writes a computed frame's layer, preview and (last) stats into `run_dir/frames`."""
     from kdsm.io.usd import write_frame_layer
 
+    primvars = None
+    if ctx.styles is not None:
+        last = getattr(ctx.styles, "last", None)
+        wet = last[1] if last is not None and last[0] == frame else ctx.styles.wetness(ctx.groom, frame)
+        primvars = ctx.styles.styles.attributes(wet, ctx.groom)
     with timer.stage("write_usd"):
         write_frame_layer(frame_layer_path(run_dir, frame), frame, body_vertices=body_vertices, hair_points=hair,
-                          widths=ctx.groom.widths, kdsm_vertices=kdsm_vertices)
+                          widths=ctx.groom.widths if primvars is None else primvars["widths"],
+                          kdsm_vertices=kdsm_vertices, primvars=primvars)
     if ctx.camera is not None:
         from kdsm import preview
 

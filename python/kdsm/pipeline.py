@@ -199,11 +199,20 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
              kdsm.vertex_count, kdsm.tet_count, kdsm.cell_size, groom.strand_count, groom.particle_count)
     rest_lengths = groom.rest_lengths()
     camera = _camera(body, groom, rest_lengths, frames, options) if options.preview else None
+    style_run = None
+    if body.extras and body.extras.get("styles") is not None:
+        from kdsm.styles import build_style_run
+
+        t0 = time.perf_counter()
+        style_run = build_style_run(body.extras["styles"], body, groom, kdsm, embedding, thickness=thickness)
+        log.info("styles: %s (%.1f s to make and bind)", ", ".join(style_run.styles.names()), time.perf_counter() - t0)
     ctx = FrameContext(body=body, groom=groom, kdsm=kdsm, embedding=embedding, rest_lengths=rest_lengths,
-                       thickness=thickness, repair=options.repair, camera=camera)
+                       thickness=thickness, repair=options.repair, camera=camera, styles=style_run)
 
     run_dir = Path(out_dir)
     identity = _identity(name, body, groom, kdsm.cell_size, thickness, options)
+    if style_run is not None:
+        identity["styles"] = json.loads(json.dumps(body.extras["styles"], default=str))
     todo_all = frames
     workers = options.workers if options.workers is not None else default_workers(groom.particle_count, len(todo_all))
     if dyn_cfg is not None and options.workers is None:
@@ -214,7 +223,9 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     if not rest_path.exists():
         write_rest_layer(rest_path, body_vertices=body.rest_vertices, triangles=body.triangles,
                          hair_points=groom.points, strand_offsets=groom.strand_offsets, widths=groom.widths,
-                         kdsm_vertices=kdsm.vertices, tets=kdsm.tets)
+                         kdsm_vertices=kdsm.vertices, tets=kdsm.tets,
+                         primvars=None if style_run is None else style_run.styles.attributes(
+                             np.zeros(groom.particle_count, np.float32), groom))
     # A time-dependent run keeps no simulation state between runs: it always starts over.
     todo = frames if dyn_cfg is not None else [f for f in frames if not is_complete(run_dir, f)]
     if len(todo) < len(frames):

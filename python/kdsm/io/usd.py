@@ -34,9 +34,27 @@ def _set_stage_metadata(stage, fps: float, start: int, end: int, meters_per_unit
     stage.SetEndTimeCode(end)
 
 
-def define_rest_prims(stage, *, body_vertices, triangles, hair_points, strand_offsets, widths, kdsm_vertices, tets):
+#: Per-point hair primvars of blendshape runs: name → (value type, components).
+HAIR_PRIMVARS = {"displayColor": (Sdf.ValueTypeNames.Color3fArray, 3), "specular": (Sdf.ValueTypeNames.FloatArray, 1),
+                 "roughness": (Sdf.ValueTypeNames.FloatArray, 1)}
+
+
+def _primvar_values(name: str, values):
+    a = np.ascontiguousarray(values, np.float32)
+    return Vt.Vec3fArray.FromNumpy(a) if HAIR_PRIMVARS[name][1] == 3 else Vt.FloatArray.FromNumpy(a)
+
+
+def _hair_primvar_arrays(primvars: dict) -> dict:
+    """Style attributes (`colour`, `specular`, `roughness`) under their USD primvar names."""
+    return {"displayColor": primvars["colour"], "specular": primvars["specular"], "roughness": primvars["roughness"]}
+
+
+def define_rest_prims(stage, *, body_vertices, triangles, hair_points, strand_offsets, widths, kdsm_vertices, tets,
+                      primvars: dict | None = None):
     """Defines /World, /World/Body, /World/Hair and /World/Kdsm with the rest pose as the
-    attribute defaults; returns the (Mesh, BasisCurves, TetMesh) schema objects."""
+    attribute defaults; returns the (Mesh, BasisCurves, TetMesh) schema objects. `primvars`
+    (colour (P,3), specular (P,), roughness (P,)) declares per-point hair primvars with
+    those rest values."""
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
 
@@ -56,6 +74,11 @@ def define_rest_prims(stage, *, body_vertices, triangles, hair_points, strand_of
     curves.CreateWidthsAttr(Vt.FloatArray.FromNumpy(np.ascontiguousarray(widths, np.float32)))
     curves.SetWidthsInterpolation(UsdGeom.Tokens.vertex)
     curves.CreateExtentAttr(_hair_extent(hair_points, np.asarray(widths, np.float32)))
+    if primvars is not None:
+        api = UsdGeom.PrimvarsAPI(curves)
+        for name, values in _hair_primvar_arrays(primvars).items():
+            pv = api.CreatePrimvar(name, HAIR_PRIMVARS[name][0], UsdGeom.Tokens.vertex)
+            pv.Set(_primvar_values(name, values))
 
     tet = UsdGeom.TetMesh.Define(stage, "/World/Kdsm")
     tets32 = np.ascontiguousarray(tets, np.int32)
@@ -148,21 +171,26 @@ def _atomic_layer(path: Path):
 
 
 def write_rest_layer(path, *, body_vertices, triangles, hair_points, strand_offsets, widths, kdsm_vertices,
-                     tets) -> Path:
-    """Writes the rest pose (topology, widths, rest positions as defaults) as its own layer."""
+                     tets, primvars: dict | None = None) -> Path:
+    """Writes the rest pose (topology, widths, rest positions as defaults) as its own layer;
+    `primvars` declares the per-point hair primvars (see `define_rest_prims`)."""
     path = Path(path)
     tmp, layer = _atomic_layer(path)
     stage = Usd.Stage.Open(layer)
     define_rest_prims(stage, body_vertices=body_vertices, triangles=triangles, hair_points=hair_points,
-                      strand_offsets=strand_offsets, widths=widths, kdsm_vertices=kdsm_vertices, tets=tets)
+                      strand_offsets=strand_offsets, widths=widths, kdsm_vertices=kdsm_vertices, tets=tets,
+                      primvars=primvars)
     layer.Save()
     del stage
     os.replace(tmp, path)
     return path
 
 
-def write_frame_layer(path, frame: int, *, body_vertices, hair_points, widths, kdsm_vertices) -> Path:
-    """Writes one frame's positions and extents as time samples at `frame` (overs only)."""
+def write_frame_layer(path, frame: int, *, body_vertices, hair_points, widths, kdsm_vertices,
+                      primvars: dict | None = None) -> Path:
+    """Writes one frame's positions and extents as time samples at `frame` (overs only);
+    with `primvars` (colour, specular, roughness, widths per point) also the hair's
+    primvars and widths."""
     path = Path(path)
     tmp, layer = _atomic_layer(path)
     stage = Usd.Stage.Open(layer)
@@ -176,6 +204,12 @@ def write_frame_layer(path, frame: int, *, body_vertices, hair_points, widths, k
         prim.CreateAttribute("points", Sdf.ValueTypeNames.Point3fArray).Set(
             Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(points, np.float32)), t)
         prim.CreateAttribute("extent", Sdf.ValueTypeNames.Float3Array).Set(extent, t)
+    if primvars is not None:
+        hair = stage.OverridePrim("/World/Hair")
+        for name, values in _hair_primvar_arrays(primvars).items():
+            hair.CreateAttribute(f"primvars:{name}", HAIR_PRIMVARS[name][0]).Set(_primvar_values(name, values), t)
+        hair.CreateAttribute("widths", Sdf.ValueTypeNames.FloatArray).Set(
+            Vt.FloatArray.FromNumpy(np.ascontiguousarray(primvars["widths"], np.float32)), t)
     layer.Save()
     del stage
     os.replace(tmp, path)

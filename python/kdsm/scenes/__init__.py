@@ -28,10 +28,10 @@ class SceneSpec:
 
 
 def _builders():
-    from kdsm.scenes import bear, carpet, mohawk, mohawk_dynamic
+    from kdsm.scenes import bear, bear_blendshape, carpet, mohawk, mohawk_dynamic
 
     return {"mohawk": mohawk.build, "bear": bear.build, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive,
-            "mohawk-dynamic": mohawk_dynamic.build}
+            "mohawk-dynamic": mohawk_dynamic.build, "bear-blendshape": bear_blendshape.build}
 
 
 _DESCRIPTIONS = {
@@ -40,6 +40,7 @@ _DESCRIPTIONS = {
     "carpet": "dynamic: 2,145 upright strands / 113,693 particles brushed by a rod, every hair simulated",
     "mohawk-dynamic": "dynamic: the mohawk's hairs simulated, with shape preserving guides and soft constraints",
     "carpet-adaptive": "dynamic: the carpet with at most 150 hairs simulated at once (adaptive activation)",
+    "bear-blendshape": "the bear walking into a rising water line: fur dry -> sagged -> matted, paws first",
 }
 
 
