@@ -1,0 +1,166 @@
+"""Styles and blendshape hair (DESIGN.md §3.7): the blend's end points, rest-pose binding,
+rigid invariance, the interpolation-speed field, the style set and the makers."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+import kdsm
+from kdsm import _core, styles
+from kdsm.errors import KdsmError
+from tests.conftest import rigid
+
+
+@pytest.fixture(scope="module")
+def setup(mohawk, mohawk_kdsm):
+    body, groom = mohawk.body, mohawk.groom
+    km, emb = mohawk_kdsm
+    th = 1e-3 * body.size()
+    dry = styles.Style("dry", 0.0, emb, groom.rest_lengths())
+    clumped = styles.clump_points(groom, spacing=0.03, strength=0.8)
+    sagged, _ = styles.sag_points(km, emb, groom, body, thickness=th)
+    matted = styles.matte_points(groom, body)
+    ss = styles.StyleSet([dry, styles.bind_style(km, groom, "sagged", sagged, 0.5),
+                          styles.bind_style(km, groom, "matted", matted, 1.0)])
+    return body, groom, km, emb, th, ss, {"clumped": clumped, "sagged": sagged, "matted": matted}
+
+
+def _frame(body, km, f):
+    return kdsm.skin_body(body, f), kdsm.skin_kdsm(km, body, f).vertices
+
+
+def test_end_wetness_reproduces_the_end_styles_exactly(setup):
+    body, groom, km, emb, th, ss, _ = setup
+    bv, kv = _frame(body, km, 20)
+    p = groom.particle_count
+    for w, name in ((0.0, "dry"), (1.0, "matted")):
+        hair, rep = ss.blend(kv, km, groom, np.full(p, w, np.float32), bv, body, thickness=th)
+        s = ss[name]
+        want, _ = kdsm.kinematic_step(kv, km, s.embedding, groom, bv, body, thickness=th, rest_lengths=s.rest_lengths)
+        np.testing.assert_array_equal(hair, want)
+        assert rep["max_length_error"] < 1e-3 and rep["max_penetration"] < 1e-6
+
+
+def test_blend_restores_the_blended_rest_lengths_and_pushes_out(setup):
+    body, groom, km, emb, th, ss, _ = setup
+    bv, kv = _frame(body, km, 30)
+    w = np.full(groom.particle_count, 0.25, np.float32)  # halfway dry -> sagged
+    hair, rep = ss.blend(kv, km, groom, w, bv, body, thickness=th)
+    seg = styles.segment_lengths(hair, groom.strand_offsets)
+    want = 0.5 * (ss["dry"].rest_lengths + ss["sagged"].rest_lengths)
+    m = want > 0
+    assert np.abs(seg[m] - want[m]).max() / want[m].min() < 1e-3
+    assert rep["max_penetration"] < 1e-6
+    d = _core.signed_distance(bv, body.triangles, hair)
+    roots = groom.strand_offsets[:-1].astype(np.int64)
+    d[roots] = th
+    assert d.min() > 0.9 * th
+
+
+def test_rest_pose_reconstruction_returns_each_style_groom(setup):
+    body, groom, km, emb, th, ss, grooms = setup
+    for name in ("sagged", "matted"):
+        s = ss[name]
+        assert s.embedding.outside == 0
+        np.testing.assert_allclose(kdsm.reconstruct(km.vertices, km, s.embedding), grooms[name], atol=2e-5)
+    c = styles.bind_style(km, groom, "clumped", grooms["clumped"], 0.7)
+    np.testing.assert_allclose(kdsm.reconstruct(km.vertices, km, c.embedding), grooms["clumped"], atol=2e-5)
+    # The styles really differ from the dry groom (else the test above proves nothing).
+    for g in grooms.values():
+        assert np.abs(g - groom.points).max() > 5e-3
+
+
+def test_blend_under_rigid_motion_is_the_rigid_motion_of_the_blended_rest_style(setup):
+    body, groom, km, emb, th, ss, _ = setup
+    w = np.linspace(0, 1, groom.particle_count).astype(np.float32)
+    rest, _ = ss.blend(km.vertices, km, groom, w, body.rest_vertices, body, thickness=th)
+    m = rigid([0.3, 1.0, 0.2], 0.7, [0.4, -0.1, 0.25])
+    r, t = m[:3, :3], m[:3, 3]
+    move = lambda x: (x.astype(np.float64) @ r.T + t).astype(np.float32)
+    moved, _ = ss.blend(move(km.vertices), km, groom, w, move(body.rest_vertices), body, thickness=th)
+    err = np.linalg.norm(moved - move(rest), axis=1)
+    assert err.max() < 2e-4, err.max()
+    # and the blend is not trivially one style
+    assert np.abs(rest - kdsm.reconstruct(km.vertices, km, emb)).max() > 5e-3
+
+
+def test_interpolation_speed_field_is_smooth(setup):
+    body, groom, km, emb, *_ = setup
+    speed = styles.region_speed(km, emb, body, {"head": 1.0, "neck": 20.0}, 1.0)
+    assert speed.min() >= 1.0 - 1e-5 and speed.max() <= 20.0 + 1e-5 and speed.max() - speed.min() > 0.5, (speed.min(), speed.max())
+    # Per-vertex field and its largest per-tet gradient.
+    w = km.skin_weights.astype(np.float64)
+    kj = np.array([20.0 if "neck" in n else 1.0 for n in body.skeleton.names])
+    fv = (w @ kj) / w.sum(1)
+    x = km.vertices[km.tets].astype(np.float64)  # (T,4,3)
+    e = x[:, 1:] - x[:, :1]
+    df = fv[km.tets[:, 1:]] - fv[km.tets[:, :1]]
+    grad = np.linalg.solve(e, df[..., None])[..., 0]
+    g = np.linalg.norm(grad, axis=1).max()
+    assert g <= 4.0 * 19.0 / km.cell_size, g  # the whole jump over no less than a quarter cell
+    # Along every strand segment the field changes no faster than that gradient.
+    seg = np.linalg.norm(np.diff(groom.points, axis=0), axis=1)
+    dk = np.abs(np.diff(speed))
+    inner = np.ones(len(seg), bool)
+    inner[groom.strand_offsets[1:-1].astype(np.int64) - 1] = False
+    assert (dk[inner] <= g * seg[inner] + 1e-4).all()
+
+
+def test_faster_speed_follows_the_water_more_closely_and_the_look_only_gets_wetter(setup):
+    _, groom, *_ = setup
+    water = styles.WaterLine([0.0, 2.0], [-0.2, 1.2], band=0.1)
+    k = np.full(groom.particle_count, 1.5, np.float32)
+    prev_t = None
+    for t in (0.3, 0.8, 1.4, 2.5):
+        looks = [styles.lagged_wetness(water, groom, k * f, t) for f in (0.0, 0.5, 1.0, 3.0)]
+        looks.append(styles.lagged_wetness(water, groom, np.full_like(k, np.inf), t))
+        for a, b in zip(looks, looks[1:]):
+            assert (a <= b + 1e-6).all()
+        assert 0 <= looks[0].min() and looks[-1].max() <= 1
+        if prev_t is not None:
+            assert (looks[2] >= prev_t - 1e-6).all()
+        prev_t = looks[2]
+    assert looks[2].max() > 0.5 and looks[2].min() < looks[-1].max()
+
+
+def test_style_set_add_remove_list_save_load(setup, tmp_path):
+    body, groom, km, emb, th, ss, grooms = setup
+    assert ss.names() == ["dry", "sagged", "matted"]
+    with pytest.raises(KdsmError):
+        ss.add(styles.Style("dry", 0.3, emb, groom.rest_lengths()))
+    extra = styles.bind_style(km, groom, "clumped", grooms["clumped"], 0.25)
+    ss.add(extra)
+    assert ss.names() == ["dry", "clumped", "sagged", "matted"]
+    path = ss.save(tmp_path / "styles.npz")
+    back = styles.StyleSet.load(path)
+    assert back.names() == ss.names()
+    np.testing.assert_array_equal(back["clumped"].embedding.bary, extra.embedding.bary)
+    assert ss.remove("clumped") is extra and ss.names() == ["dry", "sagged", "matted"]
+    with pytest.raises(KdsmError):
+        ss.remove("clumped")
+
+
+def test_import_checks_topology(setup, tmp_path):
+    body, groom, km, emb, th, ss, grooms = setup
+    np.savez(tmp_path / "g.npz", points=grooms["matted"], strand_offsets=groom.strand_offsets)
+    np.testing.assert_array_equal(styles.import_points(tmp_path / "g.npz", groom), grooms["matted"])
+    bad = groom.strand_offsets.copy()
+    bad[1] += 1
+    np.savez(tmp_path / "bad.npz", points=grooms["matted"], strand_offsets=bad)
+    with pytest.raises(KdsmError, match="topology"):
+        styles.import_points(tmp_path / "bad.npz", groom)
+
+
+def test_makers_do_what_they_say(setup):
+    body, groom, km, emb, th, ss, grooms = setup
+    roots = groom.strand_offsets[:-1].astype(np.int64)
+    tips = groom.strand_offsets[1:].astype(np.int64) - 1
+    for g in grooms.values():
+        np.testing.assert_allclose(g[roots], groom.points[roots], atol=1e-6)
+    # Sag: the fur hangs lower; matte: the tips lie near the skin, lengths kept.
+    assert grooms["sagged"][tips, 1].mean() < groom.points[tips, 1].mean() - 1e-3
+    d0 = _core.signed_distance(body.rest_vertices, body.triangles, groom.points[tips])
+    d1 = _core.signed_distance(body.rest_vertices, body.triangles, grooms["matted"][tips])
+    assert np.median(d1) < 0.5 * np.median(d0)
+    laid = _core.matte_strands(groom.points, groom.strand_offsets, body.rest_vertices, body.triangles, 1e-3, 1.0, 2)
+    np.testing.assert_allclose(styles.segment_lengths(laid, groom.strand_offsets), groom.rest_lengths(), atol=1e-5)
