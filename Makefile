@@ -35,6 +35,7 @@ bench: build
 	$(PY) benchmarks/kinematic.py
 	$(PY) benchmarks/bear_scale.py
 	$(PY) benchmarks/dynamics.py
+	$(PY) benchmarks/styles.py --scale 1.0
 
 clean:
 	rm -rf target $(VENV) out
