@@ -9,6 +9,7 @@ mod geometry;
 mod io;
 mod render;
 mod scene_build;
+mod styles;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -19,5 +20,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scene_build::register(m)?;
     render::register(m)?;
     io::register(m)?;
+    styles::register(m)?;
     Ok(())
 }

@@ -28,10 +28,11 @@ class SceneSpec:
 
 
 def _builders():
-    from kdsm.scenes import bear, bear_slosh, carpet, mohawk, mohawk_dynamic, mohawk_long
+    from kdsm.scenes import bear, bear_blendshape, bear_slosh, carpet, mohawk, mohawk_dynamic, mohawk_long
 
     return {"mohawk": mohawk.build, "bear": bear.build, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive,
-            "mohawk-dynamic": mohawk_dynamic.build, "mohawk-long": mohawk_long.build, "bear-slosh": bear_slosh.build}
+            "mohawk-dynamic": mohawk_dynamic.build, "mohawk-long": mohawk_long.build, "bear-slosh": bear_slosh.build,
+            "bear-blendshape": bear_blendshape.build}
 
 
 _DESCRIPTIONS = {
@@ -42,6 +43,7 @@ _DESCRIPTIONS = {
     "mohawk-long": "dynamic: 9,703 long strands / 69,439 particles on the mohawk head, dynamic KDSM + simulated hairs",
     "bear-slosh": "dynamic: the bear shaking itself, fur hardbound to a sloshing dynamic KDSM (demo --scale 0.01)",
     "carpet-adaptive": "dynamic: the carpet with at most 150 hairs simulated at once (adaptive activation)",
+    "bear-blendshape": "the bear walking into a rising water line: fur dry -> sagged -> matted, paws first",
 }
 
 
