@@ -11,3 +11,4 @@ pub mod hair;
 pub mod mesh;
 pub mod render;
 pub mod skin;
+pub mod water;

@@ -1,0 +1,431 @@
+//! The water solver: state and the CFL-limited step.
+//!
+//! One step of Δt: (1) marker particles move (RK2) and φ is advected (semi-Lagrangian or
+//! BFECC) through the current velocity; escaped particles correct φ; φ is reinitialized
+//! (fast sweeping) and corrected again, particle radii are adjusted and, every
+//! `reseed_every` steps, particles are reseeded. (2) The velocity is self-advected, gravity,
+//! the external accelerations and the implicit drag are applied, and (3) projected with the
+//! free surface and the solids; (4) the velocity is extrapolated `extrapolation_layers`
+//! faces beyond the water and zeroed beyond that.
+use rayon::prelude::*;
+
+use super::advection::{advect_scalar, advect_velocity, Scheme};
+use super::extrapolation::extrapolate;
+use super::forces::{apply_forces, Forcing};
+use super::grid::{FaceField, MacGrid, Walls};
+use super::level_set::water_volume;
+use super::particles::{ParticleParams, Particles};
+use super::projection::{classify, project};
+use super::reinit::reinitialize;
+
+/// Solver settings (SI units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WaterParams {
+    /// Gravity, m/s².
+    pub gravity: [f64; 3],
+    /// Water density, kg/m³ (only scales the reported pressure).
+    pub density: f64,
+    /// CFL number: Δt ≤ cfl · h / (max speed + √(5 h |g|)).
+    pub cfl: f64,
+    /// Advection scheme of φ and the velocity.
+    pub scheme: Scheme,
+    /// Whether marker particles correct φ (false: level set only).
+    pub use_particles: bool,
+    /// Marker particle seeding.
+    pub particles: ParticleParams,
+    /// Steps between reseedings.
+    pub reseed_every: usize,
+    /// Max |∇·u| the pressure solve must reach, 1/s.
+    pub tolerance: f64,
+    /// Iteration cap of the pressure solve.
+    pub max_iterations: usize,
+    /// Faces the velocity is extrapolated beyond the water.
+    pub extrapolation_layers: usize,
+    /// Rounds of 8 sweeps in the reinitialization.
+    pub reinit_rounds: usize,
+    /// Cap on the substeps of one `advance`.
+    pub max_substeps: usize,
+}
+
+impl Default for WaterParams {
+    fn default() -> Self {
+        WaterParams {
+            gravity: [0.0, -9.81, 0.0],
+            density: 1000.0,
+            cfl: 1.0,
+            scheme: Scheme::SemiLagrangian,
+            use_particles: true,
+            particles: ParticleParams { per_cell: 8, band_cells: 3.0, seed: 0 },
+            reseed_every: 20,
+            tolerance: 1e-4,
+            max_iterations: 400,
+            extrapolation_layers: 4,
+            reinit_rounds: 1,
+            max_substeps: 64,
+        }
+    }
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct StepReport {
+    /// Step length, s.
+    pub dt: f64,
+    /// Pressure solve iterations.
+    pub pressure_iterations: usize,
+    /// Final max residual of the pressure solve, 1/s.
+    pub residual: f64,
+    /// Whether the pressure solve met the tolerance.
+    pub converged: bool,
+    /// max |∇·u| over water cells after projection, 1/s.
+    pub max_divergence: f64,
+    /// Escaped particles that corrected φ (both corrections).
+    pub escaped: usize,
+    /// Water cells.
+    pub water_cells: usize,
+}
+
+/// What one `advance` (a frame) did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct FrameReport {
+    /// Substeps taken.
+    pub substeps: usize,
+    /// Pressure iterations summed over the substeps.
+    pub pressure_iterations: usize,
+    /// Largest pressure iteration count of a substep.
+    pub max_pressure_iterations: usize,
+    /// Largest final pressure residual of a substep, 1/s.
+    pub max_residual: f64,
+    /// Whether every pressure solve met the tolerance.
+    pub converged: bool,
+    /// Largest post-projection divergence of a substep, 1/s.
+    pub max_divergence: f64,
+    /// Water volume at the end, m³ (outside solids).
+    pub water_volume: f64,
+    /// Marker particles at the end.
+    pub particles: usize,
+    /// Largest face speed at the end, m/s.
+    pub max_speed: f64,
+}
+
+/// The water: grid, level set, velocity, particles, solids and forcing.
+pub struct WaterSolver {
+    /// The grid.
+    pub grid: MacGrid,
+    /// Domain sides.
+    pub walls: Walls,
+    /// Settings.
+    pub params: WaterParams,
+    /// Level set, m, #cells (negative in water).
+    pub phi: Vec<f64>,
+    /// Face velocities, m/s.
+    pub vel: FaceField,
+    /// Marker particles.
+    pub particles: Particles,
+    /// Solid signed distance at cell centres, m, #cells (negative inside; +∞ for none).
+    pub solid_phi: Vec<f64>,
+    /// Solid velocity at cell centres, m/s, #cells by 3.
+    pub solid_vel: Vec<[f64; 3]>,
+    /// Per-cell forcing (the coupling hook).
+    pub forcing: Forcing,
+    /// Pressure unknown q = p Δt/(ρ h²) of the last solve, #cells (warm start).
+    q: Vec<f64>,
+    last_dt: f64,
+    steps: u64,
+    /// Simulated time, s.
+    pub time: f64,
+}
+
+impl WaterSolver {
+    /// A solver on `grid` with level set `phi` (#cells, m), water at rest, no solids.
+    pub fn new(grid: MacGrid, walls: Walls, phi: Vec<f64>, params: WaterParams) -> WaterSolver {
+        assert_eq!(phi.len(), grid.cell_count(), "phi must have one value per cell");
+        let n = grid.cell_count();
+        let mut phi = phi;
+        reinitialize(&grid, &mut phi, params.reinit_rounds.max(1), f64::INFINITY);
+        let particles = if params.use_particles { Particles::seed(&grid, &phi, &params.particles) } else { Particles::default() };
+        WaterSolver {
+            vel: FaceField::zeros(&grid),
+            grid,
+            walls,
+            params,
+            phi,
+            particles,
+            solid_phi: vec![f64::INFINITY; n],
+            solid_vel: vec![[0.0; 3]; n],
+            forcing: Forcing::default(),
+            q: vec![0.0; n],
+            last_dt: 0.0,
+            steps: 0,
+            time: 0.0,
+        }
+    }
+
+    /// Sets the moving solids: signed distance (m, negative inside) and velocity (m/s) at the
+    /// cell centres, #cells each.
+    pub fn set_solid(&mut self, solid_phi: Vec<f64>, solid_vel: Vec<[f64; 3]>) {
+        assert_eq!(solid_phi.len(), self.grid.cell_count());
+        assert_eq!(solid_vel.len(), self.grid.cell_count());
+        self.solid_phi = solid_phi;
+        self.solid_vel = solid_vel;
+    }
+
+    /// Largest stable step by the CFL condition, s.
+    pub fn cfl_dt(&self) -> f64 {
+        let solid = self.solid_vel.par_iter().zip(self.solid_phi.par_iter()).filter(|(_, s)| **s < 2.0 * self.grid.h).map(|(v, _)| v[0].abs().max(v[1].abs()).max(v[2].abs())).reduce(|| 0.0, f64::max);
+        let g = (self.params.gravity[0].powi(2) + self.params.gravity[1].powi(2) + self.params.gravity[2].powi(2)).sqrt();
+        let u = self.vel.max_abs().max(solid) + (5.0 * self.grid.h * g).sqrt();
+        self.params.cfl * self.grid.h / u.max(1e-12)
+    }
+
+    /// Water volume outside solids, m³.
+    pub fn volume(&self) -> f64 {
+        water_volume(&self.grid, &self.phi, &self.solid_phi)
+    }
+
+    /// Extends φ from the fluid region 4 cells into the solids, so advection and
+    /// reinitialization near a moving solid see a continuous field.
+    fn extend_phi_into_solids(&mut self) {
+        let mut known: Vec<bool> = self.solid_phi.par_iter().map(|&s| s >= 0.0).collect();
+        if known.iter().all(|&k| k) {
+            return;
+        }
+        extrapolate(&mut self.phi, &mut known, self.grid.dims, 4);
+    }
+
+    /// Moves the interface over `dt` s through the current velocity (particles, φ advection,
+    /// corrections, reinitialization, reseeding); returns the escaped-particle count.
+    pub fn advance_interface(&mut self, dt: f64) -> usize {
+        self.extend_phi_into_solids();
+        let p = self.params;
+        if p.use_particles {
+            self.particles.advect(&self.grid, &self.vel, dt);
+        }
+        self.phi = advect_scalar(&self.grid, &self.phi, &self.vel, dt, p.scheme);
+        let mut escaped = 0;
+        if p.use_particles {
+            escaped += self.particles.correct(&self.grid, &mut self.phi);
+        }
+        reinitialize(&self.grid, &mut self.phi, p.reinit_rounds, f64::INFINITY);
+        if p.use_particles {
+            escaped += self.particles.correct(&self.grid, &mut self.phi);
+            self.particles.adjust_radii(&self.grid, &self.phi);
+            if p.reseed_every > 0 && (self.steps + 1) % p.reseed_every as u64 == 0 {
+                let solid = self.solid_phi.iter().any(|&s| s < 0.0).then_some(&self.solid_phi[..]);
+                self.particles.reseed(&self.grid, &self.phi, solid, &p.particles, self.steps + 1);
+            }
+        }
+        escaped
+    }
+
+    /// Passive transport of the interface by the fixed velocity in `vel` (no forces, no
+    /// projection), for advection tests such as Zalesak's disk.
+    pub fn step_passive(&mut self, dt: f64) -> usize {
+        let e = self.advance_interface(dt);
+        self.steps += 1;
+        self.time += dt;
+        e
+    }
+
+    /// One full step of `dt` s.
+    pub fn step(&mut self, dt: f64) -> StepReport {
+        let p = self.params;
+        let escaped = self.advance_interface(dt);
+        self.vel = advect_velocity(&self.grid, &self.vel, dt, p.scheme);
+        apply_forces(&self.grid, &mut self.vel, p.gravity, &self.forcing, dt);
+        let kinds = classify(&self.phi, &self.solid_phi);
+        if self.last_dt > 0.0 {
+            let s = dt / self.last_dt;
+            self.q.par_iter_mut().for_each(|x| *x *= s);
+        }
+        let (rep, mut known) = project(&self.grid, &self.walls, &self.phi, &kinds, &self.solid_vel, &mut self.vel, &mut self.q, p.tolerance, p.max_iterations);
+        for a in 0..3 {
+            let d = self.grid.face_dims(a);
+            extrapolate(&mut self.vel.u[a], &mut known[a], d, p.extrapolation_layers);
+            self.vel.u[a].par_iter_mut().zip(known[a].par_iter()).for_each(|(u, &k)| {
+                if !k {
+                    *u = 0.0;
+                }
+            });
+        }
+        self.last_dt = dt;
+        self.steps += 1;
+        self.time += dt;
+        StepReport {
+            dt,
+            pressure_iterations: rep.solve.iterations,
+            residual: rep.solve.residual,
+            converged: rep.solve.converged,
+            max_divergence: rep.max_divergence,
+            escaped,
+            water_cells: rep.water_cells,
+        }
+    }
+
+    /// Advances `frame_dt` s in CFL-limited substeps (at most `max_substeps`; the last ones
+    /// share what is left).
+    pub fn advance(&mut self, frame_dt: f64) -> FrameReport {
+        let mut left = frame_dt;
+        let mut r = FrameReport { converged: true, ..Default::default() };
+        while left > 1e-12 * frame_dt {
+            let remaining_steps = self.params.max_substeps.saturating_sub(r.substeps).max(1);
+            let mut dt = self.cfl_dt().min(left);
+            if remaining_steps == 1 {
+                dt = left;
+            } else if dt < left && left < 2.0 * dt {
+                dt = 0.5 * left;
+            }
+            let s = self.step(dt);
+            left -= dt;
+            r.substeps += 1;
+            r.pressure_iterations += s.pressure_iterations;
+            r.max_pressure_iterations = r.max_pressure_iterations.max(s.pressure_iterations);
+            r.max_residual = r.max_residual.max(s.residual);
+            r.converged &= s.converged;
+            r.max_divergence = r.max_divergence.max(s.max_divergence);
+        }
+        r.water_volume = self.volume();
+        r.particles = self.particles.len();
+        r.max_speed = self.vel.max_abs();
+        r
+    }
+
+    /// Max |u| over faces touching water cells (the speed of the water itself), m/s.
+    pub fn max_water_speed(&self) -> f64 {
+        let kinds = classify(&self.phi, &self.solid_phi);
+        let mut m = 0.0f64;
+        for a in 0..3 {
+            let d = self.grid.face_dims(a);
+            let v = (0..self.vel.u[a].len())
+                .into_par_iter()
+                .map(|f| {
+                    let (lo, hi) = super::projection::face_cells(&self.grid, a, super::grid::lijk(d, f));
+                    let wet = [lo, hi].iter().flatten().any(|&c| kinds[c] == super::projection::CellKind::Water);
+                    if wet { self.vel.u[a][f].abs() } else { 0.0 }
+                })
+                .reduce(|| 0.0, f64::max);
+            m = m.max(v);
+        }
+        m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::water::grid::Wall;
+    use crate::water::level_set::{box_distance, box_phi, inside_fraction};
+
+    const CLOSED: Walls = [Wall::Closed; 6];
+
+    fn tank(n: [usize; 3], h: f64, lo: [f64; 3], hi: [f64; 3], params: WaterParams) -> WaterSolver {
+        let g = MacGrid::new(n, h, [0.0; 3]);
+        let phi = box_phi(&g, lo, hi);
+        WaterSolver::new(g, CLOSED, phi, params)
+    }
+
+    #[test]
+    fn a_tank_at_rest_stays_at_rest() {
+        let mut w = tank([10, 12, 10], 0.05, [-1.0; 3], [2.0, 0.33, 2.0], WaterParams::default());
+        let v0 = w.volume();
+        for _ in 0..100 {
+            let r = w.step(1.0 / 240.0);
+            assert!(r.converged);
+        }
+        let s = w.max_water_speed();
+        assert!(s <= 1e-3, "max speed {s} m/s");
+        assert!((w.volume() - v0).abs() < 1e-3 * v0);
+    }
+
+    #[test]
+    fn projection_leaves_divergence_below_the_tolerance_and_reports_a_capped_solve() {
+        let mut p = WaterParams::default();
+        p.tolerance = 1e-6;
+        let mut w = tank([16, 16, 8], 1.0 / 16.0, [-1.0; 3], [0.4, 0.7, 2.0], p);
+        for _ in 0..5 {
+            let dt = w.cfl_dt();
+            let r = w.step(dt);
+            assert!(r.converged, "{r:?}");
+            assert!(r.max_divergence <= 1.0001 * p.tolerance, "{r:?}");
+            assert!(r.pressure_iterations > 0);
+        }
+        // With a cap of 2 iterations the solve cannot converge, and says so.
+        w.params.max_iterations = 2;
+        w.params.tolerance = 1e-12;
+        let r = w.step(w.cfl_dt());
+        assert!(!r.converged && r.pressure_iterations == 2 && r.residual > 1e-12, "{r:?}");
+    }
+
+    #[test]
+    fn a_closed_tank_keeps_its_volume_over_200_steps() {
+        // A sloshing closed tank: the surface starts tilted by ±0.1 m across the tank.
+        let g = MacGrid::new([16, 16, 6], 1.0 / 16.0, [0.0; 3]);
+        let phi: Vec<f64> = g.centers().iter().map(|p| p[1] - (0.5 + 0.1 * (p[0] - 0.5) / 0.5)).collect();
+        let mut w = WaterSolver::new(g, CLOSED, phi, WaterParams::default());
+        let v0 = w.volume();
+        let mut fastest = 0.0f64;
+        for _ in 0..200 {
+            let dt = w.cfl_dt().min(1.0 / 120.0);
+            w.step(dt);
+            fastest = fastest.max(w.max_water_speed());
+            let v = w.volume();
+            assert!(((v - v0) / v0).abs() <= 0.01, "volume {v0} -> {v} ({:.2}%)", 100.0 * (v - v0) / v0);
+        }
+        assert!(fastest > 0.1, "the water must have sloshed ({fastest} m/s)");
+    }
+
+    #[test]
+    fn a_moving_piston_displaces_water_and_none_passes_its_walls() {
+        // A full-height, full-width plate moving +x through a tank: the water on each side
+        // can only change by what the plate sweeps, and the side ahead rises.
+        let (n, h) = ([24, 16, 4], 0.05);
+        let mut w = tank(n, h, [-1.0; 3], [2.0, 0.3, 2.0], WaterParams::default());
+        let g = w.grid;
+        let speed = 0.4;
+        let centers = g.centers();
+        let side_volumes = |w: &WaterSolver, x0: f64| {
+            let (mut left, mut right) = (0.0, 0.0);
+            for (c, p) in centers.iter().enumerate() {
+                let f = inside_fraction(w.phi[c].max(-w.solid_phi[c]), h) * h * h * h;
+                if p[0] < x0 { left += f } else { right += f }
+            }
+            (left, right)
+        };
+        let plate = |t: f64| { let x = 0.3 + speed * t; (x, x + 0.1) };
+        let set = |w: &mut WaterSolver, t: f64| {
+            let (a, b) = plate(t);
+            let s: Vec<f64> = centers.iter().map(|&p| box_distance(p, [a, -1.0, -1.0], [b, 2.0, 2.0])).collect();
+            w.set_solid(s, vec![[speed, 0.0, 0.0]; g.cell_count()]);
+        };
+        set(&mut w, 0.0);
+        let (l0, r0) = side_volumes(&w, plate(0.0).0 + 0.05);
+        let dt = 1.0 / 200.0;
+        for s in 0..100 {
+            set(&mut w, s as f64 * dt);
+            w.step(dt);
+            // The normal velocity on every face of the plate is the plate's.
+            let d = g.face_dims(0);
+            for (f, u) in w.vel.u[0].iter().enumerate() {
+                let q = crate::water::grid::lijk(d, f);
+                let (lo, hi) = crate::water::projection::face_cells(&g, 0, q);
+                if [lo, hi].iter().flatten().any(|&c| w.solid_phi[c] < 0.0) {
+                    assert!((u - speed).abs() < 1e-12);
+                }
+            }
+        }
+        let t = 100.0 * dt;
+        let mid = plate(t).0 + 0.05;
+        set(&mut w, t);
+        let (l1, r1) = side_volumes(&w, mid);
+        let swept = speed * t * 0.3 * (n[2] as f64 * h);
+        // The plate sweeps `swept` m³ of the right side's floor area; a leak through the plate
+        // would move water from one side to the other by a comparable amount.
+        let total0 = l0 + r0;
+        assert!(((l1 + r1) - total0).abs() < 0.03 * total0, "total {total0} -> {}", l1 + r1);
+        assert!((r1 - r0).abs() < 0.1 * swept, "right {r0} -> {r1} (swept {swept})");
+        assert!((l1 - l0).abs() < 0.1 * swept, "left {l0} -> {l1} (swept {swept})");
+        // Ahead of the plate the water is higher than behind it.
+        let level = |x: f64| { let i = ((x / h) as usize).min(n[0] - 1); (0..n[1]).map(|j| inside_fraction(w.phi[g.idx(i, j, 1)].max(-w.solid_phi[g.idx(i, j, 1)]), h)).sum::<f64>() * h };
+        assert!(level(plate(t).1 + 0.05) > level(plate(t).0 - 0.1) + 0.02);
+    }
+}
