@@ -96,6 +96,12 @@ def _summary(stats: dict, out: Path) -> str:
             f"max length error {worst_len:.1e}, max penetration {worst_pen:.1e} m -> {out}")
 
 
+def _water_scenes() -> list[str]:
+    from kdsm import scenes
+
+    return scenes.water_names()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="kdsm: %(message)s")
@@ -105,8 +111,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "scenes":
             from kdsm import scenes
 
-            for n in scenes.names():
+            for n in scenes.names() + scenes.water_names():
                 print(f"{n:12s} {scenes.describe(n)}")
+            return 0
+        if args.command == "demo" and args.scene in _water_scenes():
+            from kdsm import scenes, water
+
+            ws = scenes.build_water(args.scene, args.scale if args.scale is not None else 1.0)
+            out = args.out or Path("out") / args.scene
+            print(water.summary(water.run_water(ws, out, frames=args.frames), out))
             return 0
         if args.command == "demo":
             scale = args.scale if args.scale is not None else DEFAULT_DEMO_SCALE.get(args.scene, 1.0)

@@ -8,6 +8,7 @@ mod dynamics;
 mod geometry;
 mod render;
 mod scene_build;
+mod water;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -17,5 +18,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     scene_build::register(m)?;
     render::register(m)?;
+    water::register(m)?;
     Ok(())
 }

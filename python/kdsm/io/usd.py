@@ -209,3 +209,45 @@ def write_clip_stage(path, frame_layers: list[tuple[int, str]], *, fps: float, m
     del stage
     os.replace(tmp, path)
     return path
+
+
+class WaterStageWriter:
+    """Writes `/World/Water` (Mesh, its topology and points time-sampled per frame, since the
+    surface changes topology) and, when given, `/World/Body` to `path` on `close()`."""
+
+    def __init__(self, path, *, fps: float = 24.0):
+        self.path = Path(path)
+        self.fps = fps
+        self.stage = Usd.Stage.CreateNew(str(self.path))
+        self.frames: list[int] = []
+        UsdGeom.Xform.Define(self.stage, "/World")
+        self.water = UsdGeom.Mesh.Define(self.stage, "/World/Water")
+        self.water.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+        self.body = None
+
+    def add_frame(self, frame: int, vertices, triangles, body_vertices=None, body_triangles=None) -> None:
+        t = Usd.TimeCode(frame)
+        v = np.asarray(vertices, np.float32).reshape(-1, 3)
+        tri = np.asarray(triangles, np.int32).reshape(-1, 3)
+        self.water.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(v), t)
+        self.water.CreateFaceVertexCountsAttr().Set(Vt.IntArray.FromNumpy(np.full(len(tri), 3, np.int32)), t)
+        self.water.CreateFaceVertexIndicesAttr().Set(Vt.IntArray.FromNumpy(tri.ravel()), t)
+        self.water.CreateExtentAttr().Set(_extent(v) if len(v) else Vt.Vec3fArray([(0, 0, 0), (0, 0, 0)]), t)
+        if body_vertices is not None:
+            if self.body is None:
+                self.body = UsdGeom.Mesh.Define(self.stage, "/World/Body")
+                self.body.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+                bt = np.asarray(body_triangles, np.int32)
+                self.body.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(bt), 3, np.int32)))
+                self.body.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(bt.ravel()))
+            bv = np.asarray(body_vertices, np.float32)
+            self.body.CreatePointsAttr().Set(Vt.Vec3fArray.FromNumpy(bv), t)
+            self.body.CreateExtentAttr().Set(_extent(bv), t)
+        self.frames.append(frame)
+
+    def close(self) -> Path:
+        if self.frames:
+            _set_stage_metadata(self.stage, self.fps, min(self.frames), max(self.frames), 1.0)
+        self.stage.SetDefaultPrim(self.stage.GetPrimAtPath("/World"))
+        self.stage.GetRootLayer().Save()
+        return self.path

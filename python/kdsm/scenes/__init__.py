@@ -45,7 +45,33 @@ _DESCRIPTIONS = {
 
 def describe(name: str) -> str:
     """One line about scene `name`."""
-    return _DESCRIPTIONS.get(name, "")
+    return _DESCRIPTIONS.get(name, _WATER_DESCRIPTIONS.get(name, ""))
+
+
+# Water scenes (kdsm.water.WaterScene, run by kdsm.water.run_water rather than the hair pipeline).
+_WATER_DESCRIPTIONS = {
+    "pool": "water: a ball and then the walking bear entering a tank of water",
+    "zalesak": "water validation: Zalesak's slotted disk, one rotation of passive advection",
+    "dam-break": "water validation: a collapsing water column (Martin & Moyce 1952)",
+}
+
+
+def water_names() -> list[str]:
+    """Names of the water scenes."""
+    return list(_WATER_DESCRIPTIONS)
+
+
+def build_water(name: str, scale: float = 1.0):
+    """Builds water scene `name` (`scale` multiplies its resolution) as a kdsm.water.WaterScene."""
+    from kdsm.scenes import dam_break, pool, zalesak
+
+    if name == "pool":
+        return pool.build(scale=scale)
+    if name == "zalesak":
+        return zalesak.build(n=max(8, int(round(100 * scale))))
+    if name == "dam-break":
+        return dam_break.build(cells_per_a=max(4, int(round(10 * scale))))
+    raise KeyError(f"unknown water scene {name!r}; known: {', '.join(water_names())}")
 
 
 def names() -> list[str]:

@@ -1,0 +1,244 @@
+//! Bindings of the water solver (kdsm_core::water): a `WaterSim` object holding the grid,
+//! level set, velocity, particles, solids and forcing, stepped from Python. Conversions only.
+use kdsm_core::water::advection::Scheme;
+use kdsm_core::water::forces::Forcing;
+use kdsm_core::water::grid::{MacGrid, Wall};
+use kdsm_core::water::particles::ParticleParams;
+use kdsm_core::water::solver::{FrameReport, StepReport, WaterParams, WaterSolver};
+use kdsm_core::water::surface::water_mesh;
+use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::convert::{flat, rows, to_numpy_rows};
+
+/// WaterSim(dims (nx,ny,nz), h m, origin (3,) m, phi (nx*ny*nz,) f64 m (x fastest: a
+/// (nz,ny,nx) C array raveled), walls 6 × "closed"/"open" (-x,+x,-y,+y,-z,+z), gravity m/s²,
+/// density kg/m³, cfl, scheme "semi-lagrangian"/"bfecc", particles bool, particles_per_cell,
+/// band_cells, reseed_every, tolerance 1/s, max_iterations, extrapolation_layers,
+/// max_substeps, seed): a particle level set water solver on a MAC grid.
+#[pyclass(module = "kdsm._core")]
+pub struct WaterSim {
+    sim: WaterSolver,
+}
+
+fn frame_dict<'py>(py: Python<'py>, r: &FrameReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("substeps", r.substeps)?;
+    d.set_item("pressure_iterations", r.pressure_iterations)?;
+    d.set_item("max_pressure_iterations", r.max_pressure_iterations)?;
+    d.set_item("max_residual", r.max_residual)?;
+    d.set_item("converged", r.converged)?;
+    d.set_item("max_divergence", r.max_divergence)?;
+    d.set_item("water_volume", r.water_volume)?;
+    d.set_item("particles", r.particles)?;
+    d.set_item("max_speed", r.max_speed)?;
+    Ok(d)
+}
+
+fn step_dict<'py>(py: Python<'py>, r: &StepReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("dt", r.dt)?;
+    d.set_item("pressure_iterations", r.pressure_iterations)?;
+    d.set_item("residual", r.residual)?;
+    d.set_item("converged", r.converged)?;
+    d.set_item("max_divergence", r.max_divergence)?;
+    d.set_item("escaped", r.escaped)?;
+    d.set_item("water_cells", r.water_cells)?;
+    Ok(d)
+}
+
+#[pymethods]
+impl WaterSim {
+    #[new]
+    #[pyo3(signature = (dims, h, origin, phi, walls, gravity = [0.0, -9.81, 0.0], density = 1000.0, cfl = 1.0,
+        scheme = "semi-lagrangian", particles = true, particles_per_cell = 8, band_cells = 3.0, reseed_every = 20,
+        tolerance = 1e-4, max_iterations = 400, extrapolation_layers = 4, max_substeps = 64, seed = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        dims: [usize; 3],
+        h: f64,
+        origin: [f64; 3],
+        phi: PyReadonlyArray1<'_, f64>,
+        walls: [String; 6],
+        gravity: [f64; 3],
+        density: f64,
+        cfl: f64,
+        scheme: &str,
+        particles: bool,
+        particles_per_cell: usize,
+        band_cells: f64,
+        reseed_every: usize,
+        tolerance: f64,
+        max_iterations: usize,
+        extrapolation_layers: usize,
+        max_substeps: usize,
+        seed: u64,
+    ) -> PyResult<WaterSim> {
+        if dims.iter().any(|&n| n < 2) || !(h > 0.0) {
+            return Err(PyValueError::new_err("dims: expected at least 2 cells per axis and h > 0"));
+        }
+        let n = dims[0] * dims[1] * dims[2];
+        let phi = flat(&phi, "phi", Some(n))?.to_vec();
+        let mut w = [Wall::Closed; 6];
+        for (i, s) in walls.iter().enumerate() {
+            w[i] = match s.as_str() {
+                "closed" => Wall::Closed,
+                "open" => Wall::Open,
+                _ => return Err(PyValueError::new_err(format!("walls: expected 'closed' or 'open', got {s:?}"))),
+            };
+        }
+        let scheme = match scheme {
+            "semi-lagrangian" => Scheme::SemiLagrangian,
+            "bfecc" => Scheme::Bfecc,
+            _ => return Err(PyValueError::new_err(format!("scheme: expected 'semi-lagrangian' or 'bfecc', got {scheme:?}"))),
+        };
+        if !(cfl > 0.0) || !(tolerance > 0.0) {
+            return Err(PyValueError::new_err("cfl and tolerance must be positive"));
+        }
+        let params = WaterParams {
+            gravity,
+            density,
+            cfl,
+            scheme,
+            use_particles: particles,
+            particles: ParticleParams { per_cell: particles_per_cell, band_cells, seed },
+            reseed_every,
+            tolerance,
+            max_iterations,
+            extrapolation_layers,
+            reinit_rounds: 1,
+            max_substeps: max_substeps.max(1),
+        };
+        let grid = MacGrid::new(dims, h, origin);
+        let sim = py.detach(|| WaterSolver::new(grid, w, phi, params));
+        Ok(WaterSim { sim })
+    }
+
+    /// set_solid(phi (N,) f64 m, velocity (N,3) f64 m/s): the moving solids at cell centres.
+    fn set_solid(&mut self, phi: PyReadonlyArray1<'_, f64>, velocity: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let n = self.sim.grid.cell_count();
+        let p = flat(&phi, "phi", Some(n))?.to_vec();
+        let v = rows::<f64, 3>(&velocity, "velocity", "float64")?;
+        if v.len() != n {
+            return Err(PyValueError::new_err(format!("velocity: expected {n} rows, got {}", v.len())));
+        }
+        self.sim.set_solid(p, v.to_vec());
+        Ok(())
+    }
+
+    /// set_forcing(acceleration (N,3) m/s² or None, drag_k (N,) 1/s or None, drag_target
+    /// (N,3) m/s or None): the per-cell force / implicit drag hook (None clears a field).
+    #[pyo3(signature = (acceleration = None, drag_k = None, drag_target = None))]
+    fn set_forcing(
+        &mut self,
+        acceleration: Option<PyReadonlyArray2<'_, f64>>,
+        drag_k: Option<PyReadonlyArray1<'_, f64>>,
+        drag_target: Option<PyReadonlyArray2<'_, f64>>,
+    ) -> PyResult<()> {
+        let n = self.sim.grid.cell_count();
+        let mut f = Forcing::default();
+        if let Some(a) = &acceleration {
+            let r = rows::<f64, 3>(a, "acceleration", "float64")?;
+            if r.len() != n {
+                return Err(PyValueError::new_err(format!("acceleration: expected {n} rows, got {}", r.len())));
+            }
+            f.acceleration = r.to_vec();
+        }
+        match (&drag_k, &drag_target) {
+            (Some(k), Some(t)) => {
+                let k = flat(k, "drag_k", Some(n))?;
+                if k.iter().any(|x| !(*x >= 0.0)) {
+                    return Err(PyValueError::new_err("drag_k: expected non-negative rates in 1/s"));
+                }
+                let t = rows::<f64, 3>(t, "drag_target", "float64")?;
+                if t.len() != n {
+                    return Err(PyValueError::new_err(format!("drag_target: expected {n} rows, got {}", t.len())));
+                }
+                f.drag_k = k.to_vec();
+                f.drag_target = t.to_vec();
+            }
+            (None, None) => {}
+            _ => return Err(PyValueError::new_err("drag_k and drag_target go together")),
+        }
+        self.sim.forcing = f;
+        Ok(())
+    }
+
+    /// set_velocity(u, v, w): face velocities (m/s) on the three face lattices, x fastest.
+    fn set_velocity(&mut self, u: PyReadonlyArray1<'_, f64>, v: PyReadonlyArray1<'_, f64>, w: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let g = self.sim.grid;
+        for (a, (arr, name)) in [(&u, "u"), (&v, "v"), (&w, "w")].into_iter().enumerate() {
+            let d = g.face_dims(a);
+            self.sim.vel.u[a] = flat(arr, name, Some(d[0] * d[1] * d[2]))?.to_vec();
+        }
+        Ok(())
+    }
+
+    /// advance(frame_dt s) -> dict: CFL-limited substeps over one frame, with its report.
+    fn advance<'py>(&mut self, py: Python<'py>, frame_dt: f64) -> PyResult<Bound<'py, PyDict>> {
+        let r = py.detach(|| self.sim.advance(frame_dt));
+        frame_dict(py, &r)
+    }
+
+    /// step(dt s) -> dict: one step of exactly dt.
+    fn step<'py>(&mut self, py: Python<'py>, dt: f64) -> PyResult<Bound<'py, PyDict>> {
+        let r = py.detach(|| self.sim.step(dt));
+        step_dict(py, &r)
+    }
+
+    /// step_passive(dt s) -> escaped particles: moves the interface through the set velocity.
+    fn step_passive(&mut self, py: Python<'_>, dt: f64) -> usize {
+        py.detach(|| self.sim.step_passive(dt))
+    }
+
+    /// The level set (N,) f64, m.
+    fn phi<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.sim.phi.clone())
+    }
+
+    /// Water volume outside solids, m³.
+    fn volume(&self) -> f64 {
+        self.sim.volume()
+    }
+
+    /// Largest stable step, s.
+    fn cfl_dt(&self) -> f64 {
+        self.sim.cfl_dt()
+    }
+
+    /// Max speed on faces touching water, m/s.
+    fn max_water_speed(&self) -> f64 {
+        self.sim.max_water_speed()
+    }
+
+    /// Cell-centred velocity (N,3) f64, m/s.
+    fn cell_velocity<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        Ok(to_numpy_rows(py, self.sim.vel.cell_centered(&self.sim.grid))?.into_any())
+    }
+
+    /// surface() -> (vertices (V,3) f32 m, triangles (T,3) u32): the water mesh.
+    fn surface<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let (v, t) = py.detach(|| water_mesh(&self.sim.grid, &self.sim.phi, &self.sim.solid_phi));
+        Ok((to_numpy_rows(py, v)?, to_numpy_rows(py, t)?).into_pyobject(py)?.into_any())
+    }
+
+    /// Marker particle count.
+    #[getter]
+    fn particle_count(&self) -> usize {
+        self.sim.particles.len()
+    }
+
+    /// Simulated time, s.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.sim.time
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<WaterSim>()?;
+    Ok(())
+}

@@ -1,0 +1,37 @@
+"""Dam break (validation): a water column a wide and 2a high collapses in a closed tank
+(Martin & Moyce 1952, n² = 2), in a 3D slab a few cells thick."""
+from __future__ import annotations
+
+import numpy as np
+
+from kdsm.water import WaterScene, box_phi, cell_centers
+
+# Surge front of Martin & Moyce (1952), n² = 2, as commonly tabulated:
+# T = t sqrt(2 g / a), Z = x / a.
+MARTIN_MOYCE_T = np.array([0.41, 0.84, 1.19, 1.43, 1.63, 1.83, 1.98, 2.20, 2.32, 2.51, 2.65, 2.83, 2.98, 3.11])
+MARTIN_MOYCE_Z = np.array([1.11, 1.22, 1.44, 1.67, 1.89, 2.11, 2.33, 2.56, 2.78, 3.00, 3.22, 3.44, 3.67, 3.89])
+
+
+def build(a: float = 0.2, cells_per_a: int = 10, fps: float = 60.0, duration: float = 0.5) -> WaterScene:
+    h = a / cells_per_a
+    dims = (5 * cells_per_a, int(round(2.5 * cells_per_a)), 3)
+    c = cell_centers(dims, h, (0.0, 0.0, 0.0))
+    phi = box_phi(c, (-1.0, -1.0, -1.0), (a, 2 * a, 10.0))
+    return WaterScene(name="dam-break", dims=dims, h=h, origin=(0.0, 0.0, 0.0), walls=("closed",) * 6, phi=phi,
+                      frames=int(round(duration * fps)) + 1, fps=fps,
+                      description="dam break: a x 2a column collapsing (Martin & Moyce 1952)")
+
+
+def front_position(phi: np.ndarray, dims, h: float) -> float:
+    """x of the surge front, m: the furthest zero crossing of φ along the bottom cell row
+    (mid-depth in z)."""
+    nx, ny, nz = dims
+    row = phi.reshape(nz, ny, nx)[nz // 2, 0, :]
+    wet = np.nonzero(row < 0)[0]
+    if len(wet) == 0:
+        return 0.0
+    i = wet.max()
+    if i + 1 >= nx:
+        return nx * h
+    t = row[i] / (row[i] - row[i + 1])
+    return (i + 0.5 + t) * h

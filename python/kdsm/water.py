@@ -1,0 +1,169 @@
+"""Water: orchestration of the particle level set solver (kdsm._core.WaterSim).
+
+A `WaterScene` is a grid, an initial level set and, per frame, the moving solids (signed
+distance and velocity at the cell centres). `run_water` steps it frame by frame and writes
+the run directory: `scene.usdc` with `/World/Water` (a Mesh, one time sample per frame) and
+`/World/Body` when the scene has a body, `stats.json` with per-frame `water_volume` (m³),
+`max_divergence` (1/s), `pressure_iterations`, `substeps`, and optionally `levelset/NNNN.npz`.
+Every loop over cells or particles runs in Rust; numpy does the rest.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from kdsm import _core
+
+
+@dataclass
+class Solid:
+    """Solids of one frame at the cell centres: `phi` (N,) m (negative inside), `velocity`
+    (N,3) m/s, and for output the body mesh (`vertices` (V,3) f32, `triangles` (T,3) u32)."""
+
+    phi: np.ndarray
+    velocity: np.ndarray
+    vertices: np.ndarray | None = None
+    triangles: np.ndarray | None = None
+
+
+@dataclass
+class WaterScene:
+    """A water scene: `dims` cells of `h` m from `origin`, `walls` (-x,+x,-y,+y,-z,+z, each
+    "closed" or "open"), initial level set `phi` (N,) m with x fastest, `frames` at `fps`,
+    `solids(frame)` -> Solid or None, solver keyword options `params`."""
+
+    name: str
+    dims: tuple[int, int, int]
+    h: float
+    origin: tuple[float, float, float]
+    walls: tuple[str, ...]
+    phi: np.ndarray
+    frames: int
+    fps: float = 24.0
+    solids: Callable[[int], Solid | None] | None = None
+    params: dict = field(default_factory=dict)
+    description: str = ""
+
+
+def cell_centers(dims, h: float, origin) -> np.ndarray:
+    """Cell centres (N,3) float64 in the solver's order (x fastest)."""
+    nx, ny, nz = dims
+    k, j, i = np.meshgrid(np.arange(nz), np.arange(ny), np.arange(nx), indexing="ij")
+    ijk = np.stack([i.ravel(), j.ravel(), k.ravel()], axis=1).astype(np.float64)
+    return np.asarray(origin, np.float64) + h * (ijk + 0.5)
+
+
+def box_phi(points: np.ndarray, lo, hi) -> np.ndarray:
+    """Signed distance (P,) of `points` (P,3) to the box [lo, hi], m (negative inside)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    q = np.abs(points - 0.5 * (lo + hi)) - 0.5 * (hi - lo)
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    return np.where(q.max(axis=1) > 0, outside, q.max(axis=1))
+
+
+def mesh_solid(centers: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, previous: np.ndarray | None,
+               fps: float, band: float) -> Solid:
+    """The solid of a closed triangle mesh: signed distance at `centers` (exact, BVH) and the
+    velocity (vertices - previous) * fps of the closest surface point within `band` m (0 elsewhere)."""
+    v = np.ascontiguousarray(vertices, np.float32)
+    t = np.ascontiguousarray(triangles, np.uint32)
+    p = np.ascontiguousarray(centers, np.float32)
+    phi = _core.signed_distance(v, t, p).astype(np.float64)
+    vel = np.zeros((len(p), 3))
+    if previous is not None:
+        vv = (v.astype(np.float64) - np.asarray(previous, np.float64)) * fps
+        _, _, tri, bary = _core.closest_points(v, t, p, band)
+        near = tri >= 0
+        corners = vv[t[tri[near]]]  # (n,3 corners,3)
+        vel[near] = np.einsum("nc,ncd->nd", bary[near].astype(np.float64), corners)
+    return Solid(phi, vel, v, t)
+
+
+def make_sim(scene: WaterScene) -> "_core.WaterSim":
+    """The solver for `scene` at its initial state."""
+    return _core.WaterSim(tuple(scene.dims), scene.h, tuple(scene.origin), np.ascontiguousarray(scene.phi, np.float64),
+                          list(scene.walls), **scene.params)
+
+
+def _apply_solid(sim, solid: Solid | None, n: int) -> None:
+    if solid is None:
+        sim.set_solid(np.full(n, np.inf), np.zeros((n, 3)))
+    else:
+        sim.set_solid(np.ascontiguousarray(solid.phi, np.float64), np.ascontiguousarray(solid.velocity, np.float64))
+
+
+def simulate(scene: WaterScene, frames: int | None = None, on_frame: Callable | None = None) -> list[dict]:
+    """Runs `scene` for `frames` (default all); calls on_frame(frame, sim, solid, stats) after
+    each. Frame 0 is the initial state. Returns the per-frame stats."""
+    n = int(np.prod(scene.dims))
+    sim = make_sim(scene)
+    total = scene.frames if frames is None else min(frames, scene.frames)
+    out = []
+    for f in range(total):
+        solid = scene.solids(f) if scene.solids else None
+        _apply_solid(sim, solid, n)
+        t0 = time.perf_counter()
+        if f == 0:
+            st = {"substeps": 0, "pressure_iterations": 0, "max_pressure_iterations": 0, "max_residual": 0.0,
+                  "converged": True, "max_divergence": 0.0, "water_volume": sim.volume(),
+                  "particles": sim.particle_count, "max_speed": 0.0}
+        else:
+            st = dict(sim.advance(1.0 / scene.fps))
+        st["frame"] = f
+        st["time_s"] = time.perf_counter() - t0
+        out.append(st)
+        if on_frame:
+            on_frame(f, sim, solid, st)
+    return out
+
+
+def run_water(scene: WaterScene, out_dir, frames: int | None = None, levelset: bool = False) -> dict:
+    """Simulates `scene` and writes the run directory `out_dir` (see the module doc); the
+    directory appears only when complete. Returns the stats dictionary."""
+    from kdsm.io.usd import WaterStageWriter
+
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        writer = WaterStageWriter(tmp / "scene.usdc", fps=scene.fps)
+
+        def on_frame(f, sim, solid, st):
+            v, t = sim.surface()
+            writer.add_frame(f, v, t, None if solid is None else solid.vertices,
+                             None if solid is None else solid.triangles)
+            st["surface_triangles"] = int(len(t))
+            if levelset:
+                (tmp / "levelset").mkdir(exist_ok=True)
+                np.savez_compressed(tmp / "levelset" / f"{f:04d}.npz", phi=sim.phi().reshape(scene.dims[::-1]),
+                                    h=scene.h, origin=np.asarray(scene.origin))
+
+        per_frame = simulate(scene, frames, on_frame)
+        writer.close()
+        stats = {"scene": scene.name, "grid": {"dims": list(scene.dims), "h": scene.h, "origin": list(scene.origin)},
+                 "frames": per_frame}
+        (tmp / "stats.json").write_text(json.dumps(stats, indent=1))
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+        return stats
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def summary(stats: dict, out) -> str:
+    """One line about a water run."""
+    fr = stats["frames"]
+    v0, v1 = fr[0]["water_volume"], fr[-1]["water_volume"]
+    return (f"{stats['scene']}: grid {'x'.join(map(str, stats['grid']['dims']))}, {len(fr)} frames, "
+            f"{sum(f['substeps'] for f in fr)} substeps, {sum(f['time_s'] for f in fr) / max(len(fr) - 1, 1):.2f} s/frame; "
+            f"volume {v0:.4f} -> {v1:.4f} m³, max divergence {max(f['max_divergence'] for f in fr):.1e} 1/s -> {out}")
