@@ -35,6 +35,7 @@ bench: build
 	$(PY) benchmarks/kinematic.py
 	$(PY) benchmarks/bear_scale.py
 	$(PY) benchmarks/dynamics.py
+	$(PY) benchmarks/water.py
 
 clean:
 	rm -rf target $(VENV) out
