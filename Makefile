@@ -45,6 +45,7 @@ bench: build
 	$(PY) benchmarks/bear_scale.py
 	$(PY) benchmarks/dynamics.py
 	$(PY) benchmarks/styles.py --scale 1.0
+	$(PY) benchmarks/water.py
 
 clean:
 	rm -rf target $(VENV) out

@@ -12,3 +12,4 @@ pub mod mesh;
 pub mod render;
 pub mod skin;
 pub mod styles;
+pub mod water;

@@ -10,6 +10,7 @@ mod io;
 mod render;
 mod scene_build;
 mod styles;
+mod water;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -21,5 +22,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     render::register(m)?;
     io::register(m)?;
     styles::register(m)?;
+    water::register(m)?;
     Ok(())
 }
