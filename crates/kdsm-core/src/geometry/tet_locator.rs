@@ -1,5 +1,5 @@
 //! Point location in a tet mesh through a uniform grid over the tets' bounding boxes.
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 use super::tet::{barycentric, corners, dvec};
 
@@ -15,9 +15,10 @@ pub struct Location {
 }
 
 /// A uniform grid whose cells list the tets whose bounding boxes overlap them.
-pub struct TetLocator<'a> {
-    vertices: &'a [[f32; 3]],
-    tets: &'a [[u32; 4]],
+pub struct TetLocator {
+    /// Per tet: first corner and the inverse of its edge matrix (None when flat), so a
+    /// point's weights cost one matrix-vector product.
+    affine: Vec<Option<(DVec3, DMat3)>>,
     origin: DVec3,
     cell: f64,
     dims: [usize; 3],
@@ -29,10 +30,10 @@ pub struct TetLocator<'a> {
 /// Barycentric tolerance for "inside".
 pub const INSIDE_EPS: f64 = 1e-6;
 
-impl<'a> TetLocator<'a> {
+impl TetLocator {
     /// Indexes the mesh (`vertices` #V by 3, `tets` #T by 4). Cells are about the size of an
     /// average tet's bounding box.
-    pub fn new(vertices: &'a [[f32; 3]], tets: &'a [[u32; 4]]) -> TetLocator<'a> {
+    pub fn new(vertices: &[[f32; 3]], tets: &[[u32; 4]]) -> TetLocator {
         let mut lo = DVec3::splat(f64::INFINITY);
         let mut hi = DVec3::splat(f64::NEG_INFINITY);
         let mut extent = 0.0;
@@ -95,12 +96,25 @@ impl<'a> TetLocator<'a> {
                 }
             }
         }
-        TetLocator { vertices, tets, origin: lo, cell, dims, starts, items }
+        let affine = tets
+            .iter()
+            .map(|t| {
+                let c = corners(vertices, *t);
+                let m = DMat3::from_cols(c[1] - c[0], c[2] - c[0], c[3] - c[0]);
+                // Same flatness rule as `tet::barycentric`.
+                barycentric(&c, c[0]).map(|_| (c[0], m.inverse()))
+            })
+            .collect();
+        TetLocator { affine, origin: lo, cell, dims, starts, items }
     }
 
-    fn best_in_cell(&self, c: usize, p: DVec3, best: &mut Option<Location>) {
+    /// Updates `best` with the tets of cell `c`; true once a tet holds `p` with every weight
+    /// non-negative (nothing can beat it by more than rounding, so the search may stop).
+    fn best_in_cell(&self, c: usize, p: DVec3, best: &mut Option<Location>) -> bool {
         for &t in &self.items[self.starts[c] as usize..self.starts[c + 1] as usize] {
-            let Some(w) = barycentric(&corners(self.vertices, self.tets[t as usize]), p) else { continue };
+            let Some((c0, inv)) = self.affine[t as usize] else { continue };
+            let u = inv * (p - c0);
+            let w = [1.0 - u.x - u.y - u.z, u.x, u.y, u.z];
             let m = w.iter().cloned().fold(f64::INFINITY, f64::min);
             let better = match best {
                 None => true,
@@ -108,8 +122,12 @@ impl<'a> TetLocator<'a> {
             };
             if better {
                 *best = Some(Location { tet: t, bary: w, inside: m >= -INSIDE_EPS });
+                if m >= 0.0 {
+                    return true;
+                }
             }
         }
+        false
     }
 
     /// Locates `p` (m): the containing tet with the largest minimum weight, or, for a point
@@ -121,7 +139,9 @@ impl<'a> TetLocator<'a> {
         let idx = [u.x, u.y, u.z];
         let home: [i64; 3] = std::array::from_fn(|k| (idx[k].floor() as i64).clamp(0, self.dims[k] as i64 - 1));
         let mut best = None;
-        self.best_in_cell(self.flat(home), p, &mut best);
+        if self.best_in_cell(self.flat(home), p, &mut best) {
+            return best;
+        }
         if let Some(b) = best {
             if b.inside {
                 return best;
@@ -141,7 +161,9 @@ impl<'a> TetLocator<'a> {
                         if (0..3).any(|a| c[a] < 0 || c[a] >= self.dims[a] as i64) {
                             continue;
                         }
-                        self.best_in_cell(self.flat(c), p, &mut best);
+                        if self.best_in_cell(self.flat(c), p, &mut best) {
+                            return best;
+                        }
                     }
                 }
             }
