@@ -127,13 +127,15 @@ def main(argv: list[str] | None = None) -> int:
             frames = None if args.frames is None else _frame_list(0, args.frames, spec.body.frame_count)
             out = args.out or Path("out") / args.scene
             options = RunOptions(frames=frames, preview=not args.no_preview)
+            if spec.build_kdsm is not None:
+                options.extra["build_kdsm"] = spec.build_kdsm
         else:
             from kdsm.scene import load_scene_file
 
             sf = load_scene_file(args.scene_file)
             if sf.builtin is not None:
                 spec = _build_scene(sf.builtin, sf.scale, sf.seed)
-                builder = None
+                builder = spec.build_kdsm
             else:
                 from kdsm.inputs import load_inputs
 

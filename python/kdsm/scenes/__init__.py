@@ -1,6 +1,7 @@
 """Procedural reference scenes: deterministic bodies with skeleton animation and grooms."""
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from kdsm.body import Body
@@ -17,6 +18,8 @@ class SceneSpec:
     description     one line for humans
     frames          default frame count of the animation
     kdsm_cell_size  KDSM tet size in metres, None = let the KDSM builder choose
+    build_kdsm      a scene-made KDSM instead of the lattice: f(body, groom, cell_size=) ->
+                    (Kdsm, Embedding), or None
     """
 
     name: str
@@ -25,6 +28,7 @@ class SceneSpec:
     description: str
     frames: int
     kdsm_cell_size: float | None = None
+    build_kdsm: Callable | None = None
 
 
 def _builders():

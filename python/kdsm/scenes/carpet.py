@@ -28,6 +28,26 @@ def rod(frame: int, frames: int = FRAMES):
     return (np.array([-0.08, y, z]), np.array([0.08, y, z]), ROD_RADIUS)
 
 
+# A cube split into five tets (corner i at (i&1, i>>1&1, i>>2&1)): the paper's carpet KDSM.
+BOX_TETS = np.array([[0, 1, 2, 4], [1, 3, 2, 7], [1, 4, 5, 7], [2, 7, 6, 4], [1, 2, 4, 7]], np.uint32)
+
+
+def box_kdsm(body, groom, cell_size=None):
+    """The carpet's KDSM: one box of 8 vertices / 5 tets around the pad and its hair."""
+    from kdsm.io.meshes import kdsm_from_tets
+
+    pts = np.concatenate([body.rest_vertices, groom.points])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.05 * (hi - lo).max()
+    lo, hi = lo - pad, hi + pad
+    corners = np.array([[(hi if (i >> k) & 1 else lo)[k] for k in range(3)] for i in range(8)], np.float32)
+    tets = BOX_TETS.copy()
+    a, b, c, d = (corners[tets[:, k]].astype(np.float64) for k in range(4))
+    flip = np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) < 0
+    tets[flip, 2], tets[flip, 3] = BOX_TETS[flip, 3], BOX_TETS[flip, 2]
+    return kdsm_from_tets(body, groom, corners, tets, name="carpet box")
+
+
 def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES, adaptive: bool = False):
     """The carpet body and groom; round(2145 * scale) strands, round(113693 * scale) particles."""
     from kdsm.scenes import SceneSpec
@@ -53,7 +73,7 @@ def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES, adaptive: boo
                          length_jitter=0.05, density=density, bend=0.05, comb=(0.0, 1.0, 0.0), noise=0.0005,
                          root_width=3e-4, seed=seed)
     name = "carpet-adaptive" if adaptive else "carpet"
-    return SceneSpec(name=name, body=body, groom=groom, frames=frames, kdsm_cell_size=0.1,
+    return SceneSpec(name=name, body=body, groom=groom, frames=frames, kdsm_cell_size=0.1, build_kdsm=box_kdsm,
                      description="A carpet of upright hair brushed by a rod (dynamic, sequential in time).")
 
 
