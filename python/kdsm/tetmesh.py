@@ -65,9 +65,17 @@ def default_cell_size(body: Body, groom: Groom | None) -> float:
     return float(cell)
 
 
-def _closest_on_body(body: Body, points: np.ndarray):
-    pts, signed, tri, bary = _core.closest_points(body.rest_vertices, body.triangles, points)
-    return signed, tri, bary
+def kdsm_skin_weights(body: Body, vertices: np.ndarray, tets: np.ndarray, smoothing_iterations: int = 4) -> np.ndarray:
+    """(V,J) float32 LBS weights of tet-mesh `vertices`: the barycentric blend of the weights
+    of each vertex's closest rest body triangle, then `smoothing_iterations` Jacobi steps over
+    the tets. (V,0) for a point-cached body, which skins the KDSM by triangle frames instead."""
+    if body.skin_weights is None:
+        return np.zeros((len(vertices), 0), np.float32)
+    _, _, tri, bary = _core.closest_points(body.rest_vertices, body.triangles, vertices)
+    weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
+    if smoothing_iterations:
+        weights = _core.smooth_weights(weights, tets, smoothing_iterations, 0.5)
+    return weights
 
 
 def build_kdsm(
@@ -108,14 +116,7 @@ def build_kdsm(
     built = _core.build_kdsm_from_lattice(origin, h, dims, lattice_phi, particles, band_in, band_out)
     vertices = built["vertices"]
     tets = built["tets"]
-    _, tri, bary = _closest_on_body(body, vertices)
-    if body.skin_weights is None:  # point cache: skinned by triangle frames, no LBS weights
-        weights = np.zeros((len(vertices), 0), np.float32)
-        smoothing_iterations = 0
-    else:
-        weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
-    if smoothing_iterations:
-        weights = _core.smooth_weights(weights, tets, smoothing_iterations, 0.5)
+    weights = kdsm_skin_weights(body, vertices, tets, smoothing_iterations)
     kdsm = Kdsm(
         vertices=vertices,
         tets=tets,

@@ -113,7 +113,7 @@ def kdsm_from_tets(body: Body, groom: Groom | None, vertices: np.ndarray, tets: 
     tet edge) are held by inversion repair. Hair particles outside every tet are embedded with
     extrapolated weights and counted (Embedding.outside); a warning reports them.
     """
-    from kdsm.tetmesh import Kdsm, embed
+    from kdsm.tetmesh import Kdsm, embed, kdsm_skin_weights
 
     if body.skin_weights is None and body.point_cache is None:
         raise KdsmError(f"body '{body.name}': has no skin weights (a skeleton is needed to skin the KDSM)")
@@ -122,14 +122,7 @@ def kdsm_from_tets(body: Body, groom: Groom | None, vertices: np.ndarray, tets: 
     edges = np.linalg.norm(v[t[:, [0, 0, 0, 1, 1, 2]]] - v[t[:, [1, 2, 3, 2, 3, 3]]], axis=2)
     h = float(edges.mean())
     phi = _core.signed_distance(body.rest_vertices, body.triangles, v)
-    _, _, tri, bary = _core.closest_points(body.rest_vertices, body.triangles, v)
-    if body.skin_weights is None:  # point cache: skinned by triangle frames
-        weights = np.zeros((len(v), 0), np.float32)
-        smoothing_iterations = 0
-    else:
-        weights = _core.transfer_weights(body.skin_weights, body.triangles, tri.astype(np.uint32), bary)
-    if smoothing_iterations:
-        weights = _core.smooth_weights(weights, t, smoothing_iterations, 0.5)
+    weights = kdsm_skin_weights(body, v, t, smoothing_iterations)
     hold = 0.5 * h if hold_distance is None else float(hold_distance)
     kdsm = Kdsm(vertices=v, tets=t, phi=phi, skin_weights=weights, fixed=phi < hold, cell_size=h,
                 quality=_core.tet_quality(v, t))
