@@ -28,7 +28,7 @@ class FrameContext:
     """Everything a frame needs, sent once to each worker.
 
     thickness   hair-to-skin distance kept by pushout, m
-    camera      preview camera (None: no preview)
+    camera      preview camera of each frame, {frame: camera dict} (None: no preview)
     """
 
     body: Body
@@ -38,7 +38,7 @@ class FrameContext:
     rest_lengths: np.ndarray
     thickness: float
     repair: bool = True
-    camera: dict | None = None
+    camera: dict[int, dict] | None = None
     styles: object | None = None  # kdsm.styles.StyleRun: blendshape hair instead of one embedding
 
     def __setstate__(self, state):
@@ -174,7 +174,7 @@ def write_frame(ctx: FrameContext, run_dir: Path, frame: int, body_vertices, hai
         from kdsm import preview
 
         with timer.stage("preview"):
-            image = preview.render_frame(ctx.camera, body_vertices, ctx.body.triangles, hair,
+            image = preview.render_frame(ctx.camera[frame], body_vertices, ctx.body.triangles, hair,
                                          ctx.groom.strand_offsets)
             preview.write_png(frame_png_path(run_dir, frame), image)
     stats["time_s"] = timer.times

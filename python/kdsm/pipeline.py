@@ -305,19 +305,34 @@ def _write_velocities(run_dir: Path, frames: list[int], fps: float) -> None:
 
 
 def _camera(body: Body, groom: Groom, rest_lengths: np.ndarray, frames: list[int], options: RunOptions) -> dict:
-    """A fixed camera framing the body over the whole shot, grown by the longest strand."""
+    """The preview camera: it frames the largest per-frame box of the body (grown by the
+    longest strand) and follows the box's centre, so a walking character stays large in frame.
+    Returns {frame: camera dict}."""
     from kdsm import preview
 
-    lo = np.full(3, np.inf)
-    hi = np.full(3, -np.inf)
+    boxes = []
     for f in frames:
         v = skin_body(body, f)
-        lo = np.minimum(lo, v.min(axis=0))
-        hi = np.maximum(hi, v.max(axis=0))
+        boxes.append((v.min(axis=0), v.max(axis=0)))
     reach = 0.0
     if groom.strand_count:
         reach = float(np.add.reduceat(rest_lengths, groom.strand_offsets[:-1].astype(np.int64)).max())
-    return preview.frame_camera(lo - reach, hi + reach, options.width, options.height)
+    half = np.max([hi - lo for lo, hi in boxes], axis=0) / 2 + reach
+    centres = np.array([(lo + hi) / 2 for lo, hi in boxes])
+    # Follow the centre smoothly: a moving average over about half a second of frames.
+    k = max(1, int(round(body.fps / 2)))
+    kernel = np.ones(k) / k
+    padded = np.pad(centres, ((k // 2, k - 1 - k // 2), (0, 0)), mode="edge")
+    smooth = np.stack([np.convolve(padded[:, a], kernel, mode="valid") for a in range(3)], axis=1)
+    base = preview.frame_camera(smooth[0] - half, smooth[0] + half, options.width, options.height)
+    cameras = {}
+    for f, c in zip(frames, smooth):
+        shift = c - smooth[0]
+        cam = dict(base)
+        cam["eye"] = tuple(float(x) for x in np.asarray(base["eye"]) + shift)
+        cam["target"] = tuple(float(x) for x in np.asarray(base["target"]) + shift)
+        cameras[f] = cam
+    return cameras
 
 
 def _assemble_preview(run_dir: Path, frames: list[int], fps: float, options: RunOptions) -> None:
