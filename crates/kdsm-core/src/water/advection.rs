@@ -24,9 +24,13 @@ pub fn trace_back(grid: &MacGrid, vel: &FaceField, p: [f64; 3], dt: f64) -> [f64
     grid.clamp([p[0] - dt * u1[0], p[1] - dt * u1[1], p[2] - dt * u1[2]])
 }
 
+/// Which samples of a lattice a pass computes: `skip(i)` true keeps `keep(i)` instead.
+type Skip<'a> = Option<&'a (dyn Fn(usize) -> Option<f64> + Sync)>;
+
 /// One semi-Lagrangian pass over a lattice (`axis` None: cell centres; Some(a): faces of a).
 /// With `limit`, returns the value clamped to the stencil range of `clamp_src` instead.
-fn pass(grid: &MacGrid, axis: Option<usize>, src: &[f64], vel: &FaceField, dt: f64, limit: Option<&[f64]>) -> Vec<f64> {
+/// With `skip`, a sample for which it returns Some(v) is set to v without tracing.
+fn pass(grid: &MacGrid, axis: Option<usize>, src: &[f64], vel: &FaceField, dt: f64, limit: Option<&[f64]>, skip: Skip<'_>) -> Vec<f64> {
     let dims = axis.map_or(grid.dims, |a| grid.face_dims(a));
     let o = grid.lattice_origin(axis);
     let h = grid.h;
@@ -34,6 +38,9 @@ fn pass(grid: &MacGrid, axis: Option<usize>, src: &[f64], vel: &FaceField, dt: f
         .into_par_iter()
         .with_min_len(512)
         .map(|c| {
+            if let Some(v) = skip.and_then(|f| f(c)) {
+                return v;
+            }
             let q = lijk(dims, c);
             let p = std::array::from_fn(|a| o[a] + h * q[a] as f64);
             let b = trace_back(grid, vel, p, dt);
@@ -50,14 +57,41 @@ fn pass(grid: &MacGrid, axis: Option<usize>, src: &[f64], vel: &FaceField, dt: f
 
 /// Advects a lattice of values (`axis` as in `MacGrid::lattice_origin`) by `vel` over `dt`.
 pub fn advect_lattice(grid: &MacGrid, axis: Option<usize>, q: &[f64], vel: &FaceField, dt: f64, scheme: Scheme) -> Vec<f64> {
+    advect_lattice_where(grid, axis, q, vel, dt, scheme, None)
+}
+
+/// `advect_lattice` computing only the samples for which `skip` returns None (the others
+/// take the value it returns). For BFECC the intermediate passes are complete, so every
+/// computed sample equals `advect_lattice`'s.
+fn advect_lattice_where(grid: &MacGrid, axis: Option<usize>, q: &[f64], vel: &FaceField, dt: f64, scheme: Scheme, skip: Skip<'_>) -> Vec<f64> {
     match scheme {
-        Scheme::SemiLagrangian => pass(grid, axis, q, vel, dt, None),
+        Scheme::SemiLagrangian => pass(grid, axis, q, vel, dt, None, skip),
         Scheme::Bfecc => {
-            let fwd = pass(grid, axis, q, vel, dt, None);
-            let back = pass(grid, axis, &fwd, vel, -dt, None);
+            let fwd = pass(grid, axis, q, vel, dt, None, None);
+            let back = pass(grid, axis, &fwd, vel, -dt, None, None);
             let corrected: Vec<f64> = q.par_iter().zip(back.par_iter()).map(|(&a, &b)| a + 0.5 * (a - b)).collect();
-            pass(grid, axis, &corrected, vel, dt, Some(q))
+            pass(grid, axis, &corrected, vel, dt, Some(q), skip)
         }
+    }
+}
+
+/// Advects the level set `phi` (#cells, m, close to a signed distance) by `vel` over `dt` s,
+/// tracing only cells within `band` m of the interface (|φ| < band); the others keep their
+/// value. With band ≥ (max speed)·Δt plus a few cells, the skipped cells keep their sign,
+/// which is all that reinitialization uses of them.
+pub fn advect_level_set(grid: &MacGrid, phi: &[f64], vel: &FaceField, dt: f64, scheme: Scheme, band: f64) -> Vec<f64> {
+    let skip = |c: usize| (phi[c].abs() >= band).then_some(phi[c]);
+    advect_lattice_where(grid, None, phi, vel, dt, scheme, Some(&skip))
+}
+
+/// Self-advection of the face velocities over `dt` s, computing only the faces for which
+/// `needed(axis, face)` is true (the others are set to 0: the caller overwrites them).
+pub fn advect_velocity_where(grid: &MacGrid, vel: &FaceField, dt: f64, scheme: Scheme, needed: impl Fn(usize, usize) -> bool + Sync) -> FaceField {
+    FaceField {
+        u: std::array::from_fn(|a| {
+            let skip = |f: usize| (!needed(a, f)).then_some(0.0);
+            advect_lattice_where(grid, Some(a), &vel.u[a], vel, dt, scheme, Some(&skip))
+        }),
     }
 }
 

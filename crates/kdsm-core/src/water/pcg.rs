@@ -69,12 +69,17 @@ impl PoissonSystem {
         });
     }
 
+    /// Runs `f` over the unknowns so that each one's lower (-x, -y, -z; `reverse`: upper)
+    /// neighbours come first. Unknowns are numbered in cell order, so that is the natural
+    /// order (reversed): one thread streaming through memory beats a parallel pass per
+    /// wavefront (a dispatch per wavefront, scattered accesses) on this solve, and the result
+    /// is the same as in any dependency-respecting order.
     fn for_each_level(&self, reverse: bool, f: impl Fn(usize) + Sync) {
-        let n = self.level_start.len().saturating_sub(1);
-        for w in 0..n {
-            let w = if reverse { n - 1 - w } else { w };
-            let cells = &self.order[self.level_start[w]..self.level_start[w + 1]];
-            cells.par_iter().with_min_len(256).for_each(|&c| f(c as usize));
+        debug_assert!(self.nbr.iter().enumerate().all(|(i, nb)| [nb[0], nb[2], nb[4]].iter().all(|&j| j == NONE || (j as usize) < i)));
+        if reverse {
+            (0..self.len()).rev().for_each(f)
+        } else {
+            (0..self.len()).for_each(f)
         }
     }
 

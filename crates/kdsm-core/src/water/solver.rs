@@ -9,13 +9,13 @@
 //! faces beyond the water and zeroed beyond that.
 use rayon::prelude::*;
 
-use super::advection::{advect_scalar, advect_velocity, Scheme};
+use super::advection::{advect_level_set, advect_velocity_where, Scheme};
 use super::extrapolation::extrapolate;
 use super::forces::{apply_forces, Forcing};
 use super::grid::{FaceField, MacGrid, Walls};
 use super::level_set::water_volume;
 use super::particles::{ParticleParams, Particles};
-use super::projection::{classify, project};
+use super::projection::{classify, project, CellKind};
 use super::reinit::reinitialize;
 
 /// Solver settings (SI units).
@@ -201,7 +201,12 @@ impl WaterSolver {
         if p.use_particles {
             self.particles.advect(&self.grid, &self.vel, dt);
         }
-        self.phi = advect_scalar(&self.grid, &self.phi, &self.vel, dt, p.scheme);
+        // Only cells the interface (or a marker particle's stencil, ≤ band_cells + 2 cells
+        // from it) can reach this step are traced; the rest keep their sign, and
+        // reinitialization rebuilds their distance.
+        let h = self.grid.h;
+        let band = 2.0 * dt * self.vel.max_abs() + (p.particles.band_cells + 3.0).max(6.0) * h;
+        self.phi = advect_level_set(&self.grid, &self.phi, &self.vel, dt, p.scheme, band);
         let mut escaped = 0;
         if p.use_particles {
             escaped += self.particles.correct(&self.grid, &mut self.phi);
@@ -231,9 +236,15 @@ impl WaterSolver {
     pub fn step(&mut self, dt: f64) -> StepReport {
         let p = self.params;
         let escaped = self.advance_interface(dt);
-        self.vel = advect_velocity(&self.grid, &self.vel, dt, p.scheme);
-        apply_forces(&self.grid, &mut self.vel, p.gravity, &self.forcing, dt);
+        // Only faces touching water keep their advected velocity (projection overwrites solid
+        // faces, and the rest is extrapolated from those or zeroed), so only those are traced.
         let kinds = classify(&self.phi, &self.solid_phi);
+        let grid = self.grid;
+        self.vel = advect_velocity_where(&self.grid, &self.vel, dt, p.scheme, |a, f| {
+            let (lo, hi) = super::projection::face_cells(&grid, a, super::grid::lijk(grid.face_dims(a), f));
+            lo.is_some_and(|c| kinds[c] == CellKind::Water) || hi.is_some_and(|c| kinds[c] == CellKind::Water)
+        });
+        apply_forces(&self.grid, &mut self.vel, p.gravity, &self.forcing, dt);
         if self.last_dt > 0.0 {
             let s = dt / self.last_dt;
             self.q.par_iter_mut().for_each(|x| *x *= s);
@@ -427,5 +438,41 @@ mod tests {
         // Ahead of the plate the water is higher than behind it.
         let level = |x: f64| { let i = ((x / h) as usize).min(n[0] - 1); (0..n[1]).map(|j| inside_fraction(w.phi[g.idx(i, j, 1)].max(-w.solid_phi[g.idx(i, j, 1)]), h)).sum::<f64>() * h };
         assert!(level(plate(t).1 + 0.05) > level(plate(t).0 - 0.1) + 0.02);
+    }
+}
+
+#[cfg(test)]
+mod bench {
+    use super::*;
+    use crate::water::grid::Wall;
+
+    /// The benchmark scene of `benchmarks/water.py`: `KDSM_BENCH_N`³ (default 64), tank half
+    /// full, a sphere moving down; prints seconds per step. `cargo test --release -p kdsm-core
+    /// water_step_bench -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn water_step_bench() {
+        let n: usize = std::env::var("KDSM_BENCH_N").ok().and_then(|s| s.parse().ok()).unwrap_or(64);
+        let steps: usize = std::env::var("KDSM_BENCH_STEPS").ok().and_then(|s| s.parse().ok()).unwrap_or(3);
+        let h = 1.0 / n as f64;
+        let g = MacGrid::new([n; 3], h, [0.0; 3]);
+        let c = g.centers();
+        let mut walls = [Wall::Closed; 6];
+        walls[3] = Wall::Open;
+        let mut w = WaterSolver::new(g, walls, c.iter().map(|p| p[1] - 0.5).collect(), WaterParams::default());
+        let mut total = 0.0;
+        for s in 0..=steps {
+            let centre = [0.5, 0.65 - 0.5 * s as f64 / 60.0, 0.5];
+            let phi: Vec<f64> = c.iter().map(|p| ((p[0] - centre[0]).powi(2) + (p[1] - centre[1]).powi(2) + (p[2] - centre[2]).powi(2)).sqrt() - 0.15).collect();
+            w.set_solid(phi, vec![[0.0, -0.5, 0.0]; g.cell_count()]);
+            let t = std::time::Instant::now();
+            let r = w.step(1.0 / 60.0);
+            let e = t.elapsed().as_secs_f64();
+            eprintln!("step {s}: {e:.3} s, {} iterations, {} particles, div {:.2e}", r.pressure_iterations, w.particles.len(), r.max_divergence);
+            if s > 0 {
+                total += e;
+            }
+        }
+        eprintln!("{n}^3: {:.3} s per step", total / steps as f64);
     }
 }
