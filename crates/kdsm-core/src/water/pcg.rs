@@ -74,6 +74,31 @@ impl PoissonSystem {
     /// order (reversed): one thread streaming through memory beats a parallel pass per
     /// wavefront (a dispatch per wavefront, scattered accesses) on this solve, and the result
     /// is the same as in any dependency-respecting order.
+    /// y = A x, returning x · y summed as `dot` does (same chunks, same order).
+    fn apply_dot(&self, x: &[f64], y: &mut [f64]) -> f64 {
+        y.par_chunks_mut(4096)
+            .enumerate()
+            .map(|(ci, yc)| {
+                let base = ci * 4096;
+                let mut acc = 0.0;
+                for (k, yi) in yc.iter_mut().enumerate() {
+                    let i = base + k;
+                    let mut v = self.diag[i] * x[i];
+                    for &n in &self.nbr[i] {
+                        if n != NONE {
+                            v -= x[n as usize];
+                        }
+                    }
+                    *yi = v;
+                    acc += x[i] * v;
+                }
+                acc
+            })
+            .collect::<Vec<_>>()
+            .iter()
+            .sum()
+    }
+
     fn for_each_level(&self, reverse: bool, f: impl Fn(usize) + Sync) {
         debug_assert!(self.nbr.iter().enumerate().all(|(i, nb)| [nb[0], nb[2], nb[4]].iter().all(|&j| j == NONE || (j as usize) < i)));
         if reverse {
@@ -113,6 +138,11 @@ impl PoissonSystem {
     /// z = M⁻¹ r for the MIC(0) factor `prec`.
     pub fn precondition(&self, prec: &[f64], r: &[f64], z: &mut [f64]) {
         let mut t = vec![0.0; self.len()];
+        self.precondition_into(prec, r, z, &mut t);
+    }
+
+    /// `precondition` with a scratch vector `t` (#unknowns), reused across iterations.
+    fn precondition_into(&self, prec: &[f64], r: &[f64], z: &mut [f64], t: &mut [f64]) {
         let tp = SharedMut(t.as_mut_ptr());
         self.for_each_level(false, |i| {
             let nb = &self.nbr[i];
@@ -126,6 +156,7 @@ impl PoissonSystem {
             }
             unsafe { tp.write(i, s * prec[i]) };
         });
+        let t: &[f64] = t;
         let zp = SharedMut(z.as_mut_ptr());
         self.for_each_level(true, |i| {
             let nb = &self.nbr[i];
@@ -157,24 +188,36 @@ impl PoissonSystem {
         }
         let prec = self.mic0();
         let mut z = vec![0.0; n];
-        self.precondition(&prec, &r, &mut z);
+        let mut scratch = vec![0.0; n];
+        self.precondition_into(&prec, &r, &mut z, &mut scratch);
         let mut s = z.clone();
         let mut sigma = dot(&r, &z);
         let mut t = vec![0.0; n];
         for it in 1..=max_iterations {
-            self.apply(&s, &mut t);
-            let st = dot(&s, &t);
+            let st = self.apply_dot(&s, &mut t);
             if st.abs() < 1e-300 {
                 return SolveReport { iterations: it, residual: res, converged: false };
             }
             let alpha = sigma / st;
-            x.par_iter_mut().zip(s.par_iter()).for_each(|(xi, si)| *xi += alpha * si);
-            r.par_iter_mut().zip(t.par_iter()).for_each(|(ri, ti)| *ri -= alpha * ti);
-            res = max_abs(&r);
+            // x += α s; r -= α t; res = max |r|, in one pass.
+            res = x
+                .par_chunks_mut(4096)
+                .zip(r.par_chunks_mut(4096))
+                .zip(s.par_chunks(4096).zip(t.par_chunks(4096)))
+                .map(|((xc, rc), (sc, tc))| {
+                    let mut m = 0.0f64;
+                    for i in 0..xc.len() {
+                        xc[i] += alpha * sc[i];
+                        rc[i] -= alpha * tc[i];
+                        m = m.max(rc[i].abs());
+                    }
+                    m
+                })
+                .reduce(|| 0.0, f64::max);
             if res <= tolerance {
                 return SolveReport { iterations: it, residual: res, converged: true };
             }
-            self.precondition(&prec, &r, &mut z);
+            self.precondition_into(&prec, &r, &mut z, &mut scratch);
             let sigma_new = dot(&r, &z);
             let beta = sigma_new / sigma;
             sigma = sigma_new;
