@@ -179,10 +179,10 @@ class StyleSet:
         """Per-point render primvars blended by `wetness` (P,): colour (P,3), specular (P,),
         roughness (P,), widths (P,) m."""
         values = np.array([s.render.row() for s in self.ordered()], np.float32)
-        a = _core.blend_attributes(self.knots(), values, np.ascontiguousarray(wetness, np.float32))
-        return {"colour": np.ascontiguousarray(a[:, 0:3]), "specular": np.ascontiguousarray(a[:, 3]),
-                "roughness": np.ascontiguousarray(a[:, 4]),
-                "widths": (groom.widths * a[:, 5]).astype(np.float32)}
+        colour, specular, roughness, widths = _core.style_primvars(
+            self.knots(), values, np.ascontiguousarray(wetness, np.float32),
+            np.ascontiguousarray(groom.widths, np.float32))
+        return {"colour": colour, "specular": specular, "roughness": roughness, "widths": widths}
 
 
 # --- wetness sources and the interpolation speed ---
@@ -357,7 +357,16 @@ class StyleRun:
     pushout_iterations: int = 8
 
     def wetness(self, groom: Groom, frame: int) -> np.ndarray:
-        return lagged_wetness(self.source, groom, self.speed, frame / self.fps)
+        # The water curve and the per-particle rest heights are the same every frame: build
+        # them once per groom (no per-frame (P,) copies).
+        cache = getattr(self, "_curve_cache", None)
+        if cache is None or cache[0] is not groom or cache[6] is not self.speed or cache[7] is not self.source:
+            times, values, scale, level = self.source.curve(groom)
+            cache = (groom, times, values, float(scale), np.ascontiguousarray(level, np.float32),
+                     np.ascontiguousarray(self.speed, np.float32), self.speed, self.source)
+            self._curve_cache = cache
+        _, times, values, scale, level, speed = cache[:6]
+        return _core.lagged_wetness(times, values, scale, level, speed, float(frame / self.fps))
 
 
 def _source(cfg: dict):

@@ -136,6 +136,31 @@ fn blend_attributes<'py>(
     Ok(PyArray1::from_vec(py, out).reshape([w.len(), c])?.into_any())
 }
 
+/// The render primvars in one fused pass: the ramp blend at `wetness` (P,) of the styles'
+/// render rows `values` (S,6) (colour r, g, b, specular, roughness, width scale) along `knots`
+/// (S,), with `widths` (P,) m the groom's widths. Returns ((P,3) colour, (P,) specular,
+/// (P,) roughness, (P,) widths), float32.
+#[pyfunction]
+fn style_primvars<'py>(
+    py: Python<'py>,
+    knots: PyReadonlyArray1<'py, f32>,
+    values: PyReadonlyArray2<'py, f32>,
+    wetness: PyReadonlyArray1<'py, f32>,
+    widths: PyReadonlyArray1<'py, f32>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let k = knots_of(&knots)?;
+    let vals = rows::<f32, 6>(&values, "values", "float32")?;
+    check_count("values", vals.len(), k.len(), "rows, one per knot")?;
+    let w = flat(&wetness, "wetness", None)?;
+    let p = w.len();
+    let bw = flat(&widths, "widths", Some(p))?;
+    let (mut col, mut spec, mut rough, mut wid) = (vec![[0f32; 3]; p], vec![0f32; p], vec![0f32; p], vec![0f32; p]);
+    py.detach(|| attributes::blend_primvars(k, vals, w, bw, &mut col, &mut spec, &mut rough, &mut wid));
+    Ok((to_numpy_rows(py, col)?, PyArray1::from_vec(py, spec), PyArray1::from_vec(py, rough), PyArray1::from_vec(py, wid))
+        .into_pyobject(py)?
+        .into_any())
+}
+
 /// (C,) uint32: cluster-centre strands about `spacing` m apart among `roots` (S,3).
 #[pyfunction]
 fn clump_centres<'py>(py: Python<'py>, roots: PyReadonlyArray2<'py, f32>, spacing: f32) -> PyResult<Bound<'py, PyArray1<u32>>> {
@@ -285,6 +310,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(style_blend_step, m)?)?;
     m.add_function(wrap_pyfunction!(lagged_wetness, m)?)?;
     m.add_function(wrap_pyfunction!(blend_attributes, m)?)?;
+    m.add_function(wrap_pyfunction!(style_primvars, m)?)?;
     m.add_function(wrap_pyfunction!(clump_centres, m)?)?;
     m.add_function(wrap_pyfunction!(clump_assign, m)?)?;
     m.add_function(wrap_pyfunction!(clump_strands, m)?)?;

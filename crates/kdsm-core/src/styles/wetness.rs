@@ -59,10 +59,22 @@ fn follow(l0: f64, u0: f64, u1: f64, dt: f64, k: f64) -> f64 {
     if !k.is_finite() {
         return u1;
     }
+    if l0 == u0 && u0 == u1 {
+        // At rest on a constant input (dry before the water arrives, or soaked): no motion,
+        // exactly what the formula gives, without its exponentials.
+        return l0;
+    }
     let x = k * dt;
     let e = (-x).exp();
-    // (1 − e)/x, with its series near 0 (x = 0: no motion at all).
-    let g = if x < 1e-6 { 1.0 - 0.5 * x } else { -(-x).exp_m1() / x };
+    // (1 − e)/x, with its series near 0 (x = 0: no motion at all) and exp_m1 for small x
+    // where 1 − e would cancel; beyond, 1 − e is accurate to ~1e-14 relative (one exp).
+    let g = if x < 1e-6 {
+        1.0 - 0.5 * x
+    } else if x < 1e-2 {
+        -(-x).exp_m1() / x
+    } else {
+        (1.0 - e) / x
+    };
     u1 - (u1 - u0) * g + (l0 - u0) * e
 }
 
