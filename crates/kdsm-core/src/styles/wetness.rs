@@ -78,62 +78,112 @@ fn follow(l0: f64, u0: f64, u1: f64, dt: f64, k: f64) -> f64 {
     u1 - (u1 - u0) * g + (l0 - u0) * e
 }
 
+/// What [`lagged`] needs of the curve at one time `t`, the same for every particle: the
+/// curve's pieces up to `t` (their end values looked up once, not per particle).
+struct AtTime {
+    t: f64,
+    t_start: f64,
+    v0: f64,
+    /// `C(t)`, for the no-lag case.
+    c_at_t: f64,
+    /// (t0, t1, C(t0), C(t1)) of each key interval up to `t`.
+    segments: Vec<(f64, f64, f64, f64)>,
+    /// Past the last key: (t − t_end, the last value) to relax toward.
+    relax: Option<(f64, f64)>,
+    /// The largest value of the curve on [t_start, t].
+    c_max: f64,
+}
+
+impl AtTime {
+    fn new(curve: &Curve, t: f64) -> AtTime {
+        let ts = &curve.times;
+        let mut segments = Vec::with_capacity(ts.len());
+        let mut relax = true;
+        for i in 0..ts.len() - 1 {
+            let (t0, t1) = (ts[i] as f64, (ts[i + 1] as f64).min(t));
+            if t1 <= t0 {
+                break;
+            }
+            segments.push((t0, t1, curve.values[i] as f64, curve.at(t1)));
+            if ts[i + 1] as f64 >= t {
+                relax = false;
+                break;
+            }
+        }
+        let v0 = curve.values[0] as f64;
+        let c_max = segments.iter().fold(v0, |m, s| m.max(s.2).max(s.3));
+        let last = *curve.values.last().unwrap() as f64;
+        AtTime {
+            t,
+            t_start: ts[0] as f64,
+            v0,
+            c_at_t: curve.at(t),
+            segments,
+            relax: relax.then(|| (t - *ts.last().unwrap() as f64, last)),
+            c_max: c_max.max(if relax { last } else { c_max }),
+        }
+    }
+
+    fn lagged(&self, scale: f64, level: f64, k: f64) -> f64 {
+        let u = |c: f64| (scale * (c - level)).clamp(0.0, 1.0);
+        let mut l = u(self.v0);
+        if self.t <= self.t_start || !k.is_finite() {
+            return if k.is_finite() { l } else { u(self.c_at_t) };
+        }
+        if scale > 0.0 && scale * (self.c_max - level) <= 0.0 && l == 0.0 {
+            // The water never reached this particle: every piece is at rest at 0.
+            return l;
+        }
+        let k = k.max(0.0);
+        for &(t0, t1, c0, c1) in &self.segments {
+            // Split [t0, t1] where scale·(C − level) crosses 0 and 1, so u is linear on each piece.
+            let mut cuts = [t0, t0, t0, t1];
+            let mut n = 1;
+            let a0 = scale * (c0 - level);
+            let a1 = scale * (c1 - level);
+            if a1 != a0 {
+                let mut xs = [(0.0 - a0) / (a1 - a0), (1.0 - a0) / (a1 - a0)];
+                if xs[0] > xs[1] {
+                    xs.swap(0, 1);
+                }
+                for x in xs {
+                    if x > 0.0 && x < 1.0 {
+                        cuts[n] = t0 + x * (t1 - t0);
+                        n += 1;
+                    }
+                }
+            }
+            cuts[n] = t1;
+            let c_at = |tt: f64| c0 + (c1 - c0) * if t1 > t0 { (tt - t0) / (t1 - t0) } else { 0.0 };
+            for j in 0..n {
+                let (ta, tb) = (cuts[j], cuts[j + 1]);
+                l = follow(l, u(c_at(ta)), u(c_at(tb)), tb - ta, k);
+            }
+        }
+        match self.relax {
+            // Past the last key the water is constant: relax toward it.
+            Some((dt, last)) => {
+                let ue = u(last);
+                follow(l, ue, ue, dt, k)
+            }
+            None => l,
+        }
+    }
+}
+
 /// The lagged look ℓ at time `t` (s) of a particle with water `clamp(scale·(C − level), 0, 1)`
 /// and speed `k` (1/s; ∞: no lag, ≤ 0: the look never moves from its start).
 pub fn lagged(curve: &Curve, scale: f64, level: f64, k: f64, t: f64) -> f64 {
-    let u = |c: f64| (scale * (c - level)).clamp(0.0, 1.0);
-    let ts = &curve.times;
-    let t_start = ts[0] as f64;
-    let mut l = u(curve.values[0] as f64);
-    if t <= t_start || !k.is_finite() {
-        return if k.is_finite() { l } else { u(curve.at(t)) };
-    }
-    let k = k.max(0.0);
-    for i in 0..ts.len() - 1 {
-        let (t0, t1) = (ts[i] as f64, (ts[i + 1] as f64).min(t));
-        if t1 <= t0 {
-            break;
-        }
-        let (c0, c1) = (curve.values[i] as f64, curve.at(t1));
-        // Split [t0, t1] where scale·(C − level) crosses 0 and 1, so u is linear on each piece.
-        let mut cuts = [t0, t0, t0, t1];
-        let mut n = 1;
-        let a0 = scale * (c0 - level);
-        let a1 = scale * (c1 - level);
-        if a1 != a0 {
-            let mut xs = [(0.0 - a0) / (a1 - a0), (1.0 - a0) / (a1 - a0)];
-            if xs[0] > xs[1] {
-                xs.swap(0, 1);
-            }
-            for x in xs {
-                if x > 0.0 && x < 1.0 {
-                    cuts[n] = t0 + x * (t1 - t0);
-                    n += 1;
-                }
-            }
-        }
-        cuts[n] = t1;
-        let c_at = |tt: f64| c0 + (c1 - c0) * if t1 > t0 { (tt - t0) / (t1 - t0) } else { 0.0 };
-        for j in 0..n {
-            let (ta, tb) = (cuts[j], cuts[j + 1]);
-            l = follow(l, u(c_at(ta)), u(c_at(tb)), tb - ta, k);
-        }
-        if ts[i + 1] as f64 >= t {
-            return l;
-        }
-    }
-    // Past the last key the water is constant: relax toward it.
-    let t_end = *ts.last().unwrap() as f64;
-    let ue = u(*curve.values.last().unwrap() as f64);
-    follow(l, ue, ue, t - t_end, k)
+    AtTime::new(curve, t).lagged(scale, level, k)
 }
 
 /// [`lagged`] for every particle: `level` #P and `speed` #P (1/s); writes `out` #P ∈ [0, 1].
 pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t: f64, out: &mut [f32]) {
     assert_eq!(level.len(), out.len(), "one level per particle");
     assert_eq!(speed.len(), out.len(), "one speed per particle");
+    let at = AtTime::new(curve, t);
     out.par_iter_mut().with_min_len(4096).zip(level.par_iter().zip(speed.par_iter())).for_each(|(o, (&lv, &k))| {
-        *o = lagged(curve, scale as f64, lv as f64, k as f64, t).clamp(0.0, 1.0) as f32;
+        *o = at.lagged(scale as f64, lv as f64, k as f64).clamp(0.0, 1.0) as f32;
     });
 }
 
