@@ -215,31 +215,60 @@ fn kinematic_step<'py>(
     let p = b.len();
     let e = flat(&tet, "tet", Some(p))?;
     check_index_list(e, t.len(), "tet", "tets")?;
-    let off = flat(&strand_offsets, "strand_offsets", None)?;
-    if off.is_empty() || off[0] != 0 || *off.last().unwrap() as usize != p || off.windows(2).any(|w| w[1] < w[0]) {
-        return Err(PyValueError::new_err(format!(
-            "strand_offsets: expected non-decreasing offsets from 0 to {p} (the particle count)")));
-    }
+    let off = strand_offsets_arg(&strand_offsets, p)?;
     let rl = flat(&rest_lengths, "rest_lengths", Some(p))?;
-    let r = rows::<f32, 3>(&roots, "roots", "float32")?;
-    check_count("roots", r.len(), off.len() - 1, "rows, one per strand")?;
-    let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
-    let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
-    check_indices(bt, bv.len(), "body_triangles")?;
-    if !(thickness >= 0.0) {
-        return Err(PyValueError::new_err(format!("thickness: expected a non-negative length, got {thickness}")));
-    }
+    let (r, bv, bt) = roots_and_body_args(&roots, off, &body_vertices, &body_triangles, thickness)?;
     let mut out = vec![[0f32; 3]; p];
     let report = py.detach(|| {
         let strands = kinematic::EmbeddedStrands { strand_offsets: off, rest_lengths: rl, tet: e, bary: b };
         let params = kinematic::KinematicParams { thickness, pushout_iterations };
         with_pushout_body(bv, bt, thickness, p, |body| kinematic::kinematic_step(v, t, &strands, r, body, &params, &mut out))
     });
+    points_and_report(py, out, &report)
+}
+
+/// Strand CSR offsets checked against the particle count `p`.
+pub(crate) fn strand_offsets_arg<'a>(arr: &'a PyReadonlyArray1<'_, u32>, p: usize) -> PyResult<&'a [u32]> {
+    let off = flat(arr, "strand_offsets", None)?;
+    if off.is_empty() || off[0] != 0 || *off.last().unwrap() as usize != p || off.windows(2).any(|w| w[1] < w[0]) {
+        return Err(PyValueError::new_err(format!(
+            "strand_offsets: expected non-decreasing offsets from 0 to {p} (the particle count)")));
+    }
+    Ok(off)
+}
+
+/// The arguments every sweep over strands takes besides its embedding: roots (one per strand of
+/// `offsets`), the deformed body mesh and the pushout thickness (m), checked.
+#[allow(clippy::type_complexity)]
+pub(crate) fn roots_and_body_args<'a>(
+    roots: &'a PyReadonlyArray2<'_, f32>,
+    offsets: &[u32],
+    body_vertices: &'a PyReadonlyArray2<'_, f32>,
+    body_triangles: &'a PyReadonlyArray2<'_, u32>,
+    thickness: f32,
+) -> PyResult<(&'a [[f32; 3]], &'a [[f32; 3]], &'a [[u32; 3]])> {
+    let r = rows::<f32, 3>(roots, "roots", "float32")?;
+    check_count("roots", r.len(), offsets.len() - 1, "rows, one per strand")?;
+    let bv = rows::<f32, 3>(body_vertices, "body_vertices", "float32")?;
+    let bt = rows::<u32, 3>(body_triangles, "body_triangles", "uint32")?;
+    check_indices(bt, bv.len(), "body_triangles")?;
+    if !(thickness >= 0.0) {
+        return Err(PyValueError::new_err(format!("thickness: expected a non-negative length, got {thickness}")));
+    }
+    Ok((r, bv, bt))
+}
+
+/// (points (P,3) f32, dict(max_length_error, max_penetration, pushed)) for Python.
+pub(crate) fn points_and_report<'py>(
+    py: Python<'py>,
+    points: Vec<[f32; 3]>,
+    report: &kinematic::KinematicReport,
+) -> PyResult<Bound<'py, PyAny>> {
     let d = PyDict::new(py);
     d.set_item("max_length_error", report.max_length_error)?;
     d.set_item("max_penetration", report.max_penetration)?;
     d.set_item("pushed", report.pushed)?;
-    Ok((to_numpy_rows(py, out)?, d).into_pyobject(py)?.into_any())
+    Ok((to_numpy_rows(py, points)?, d).into_pyobject(py)?.into_any())
 }
 
 /// Runs `f` with the pushout body of the deformed body mesh (`bv` #N by 3, `bt` #M by 3; None

@@ -9,18 +9,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, to_numpy_rows};
-use crate::core::with_pushout_body;
+use crate::core::{points_and_report, roots_and_body_args, strand_offsets_arg, with_pushout_body};
 
 /// CSR strand offsets from 0 to `p`, non-decreasing.
-fn strand_offsets<'a>(arr: &'a PyReadonlyArray1<'_, u32>, p: usize) -> PyResult<&'a [u32]> {
-    let off = flat(arr, "strand_offsets", None)?;
-    if off.is_empty() || off[0] != 0 || *off.last().unwrap() as usize != p || off.windows(2).any(|w| w[1] < w[0]) {
-        return Err(PyValueError::new_err(format!(
-            "strand_offsets: expected non-decreasing offsets from 0 to {p} (the particle count)")));
-    }
-    Ok(off)
-}
-
 fn knots_of<'a>(arr: &'a PyReadonlyArray1<'_, f32>) -> PyResult<&'a [f32]> {
     let k = flat(arr, "knots", None)?;
     if !ramp::valid_knots(k) {
@@ -56,7 +47,7 @@ fn style_blend_step<'py>(
     let k = knots_of(&knots)?;
     let w = flat(&wetness, "wetness", None)?;
     let p = w.len();
-    let off = strand_offsets(&strand_offsets_, p)?;
+    let off = strand_offsets_arg(&strand_offsets_, p)?;
     let n = k.len();
     check_count("style_tet", style_tet.len(), n, "arrays, one per knot")?;
     check_count("style_bary", style_bary.len(), n, "arrays, one per knot")?;
@@ -70,24 +61,13 @@ fn style_blend_step<'py>(
         let l = flat(&style_rest_lengths[s], "style_rest_lengths", Some(p))?;
         styles.push(blend::StyleEmbedding { tet: e, bary: b, rest_lengths: l });
     }
-    let r = rows::<f32, 3>(&roots, "roots", "float32")?;
-    check_count("roots", r.len(), off.len() - 1, "rows, one per strand")?;
-    let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
-    let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
-    check_indices(bt, bv.len(), "body_triangles")?;
-    if !(thickness >= 0.0) {
-        return Err(PyValueError::new_err(format!("thickness: expected a non-negative length, got {thickness}")));
-    }
+    let (r, bv, bt) = roots_and_body_args(&roots, off, &body_vertices, &body_triangles, thickness)?;
     let mut out = vec![[0f32; 3]; p];
     let report = py.detach(|| {
         let params = KinematicParams { thickness, pushout_iterations };
         with_pushout_body(bv, bt, thickness, p, |body| blend::blend_step(v, t, off, &styles, k, w, r, body, &params, &mut out))
     });
-    let d = PyDict::new(py);
-    d.set_item("max_length_error", report.max_length_error)?;
-    d.set_item("max_penetration", report.max_penetration)?;
-    d.set_item("pushed", report.pushed)?;
-    Ok((to_numpy_rows(py, out)?, d).into_pyobject(py)?.into_any())
+    points_and_report(py, out, &report)
 }
 
 /// (P,) float32: each particle's lagged look at time `t` (s) for the water curve (`times`,
@@ -197,7 +177,7 @@ fn clump_strands<'py>(
     profile: f32,
 ) -> PyResult<Bound<'py, PyAny>> {
     let pts = rows::<f32, 3>(&points, "points", "float32")?;
-    let off = strand_offsets(&strand_offsets_, pts.len())?;
+    let off = strand_offsets_arg(&strand_offsets_, pts.len())?;
     let c = flat(&centre_of, "centre_of", Some(off.len() - 1))?;
     check_index_list(c, off.len() - 1, "centre_of", "strands")?;
     if !(0.0..=1.0).contains(&strength) || !(profile > 0.0) {
@@ -223,7 +203,7 @@ fn matte_strands<'py>(
     iterations: usize,
 ) -> PyResult<Bound<'py, PyAny>> {
     let pts = rows::<f32, 3>(&points, "points", "float32")?;
-    let off = strand_offsets(&strand_offsets_, pts.len())?;
+    let off = strand_offsets_arg(&strand_offsets_, pts.len())?;
     let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
     let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
     check_indices(bt, bv.len(), "body_triangles")?;
