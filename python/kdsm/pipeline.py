@@ -215,8 +215,7 @@ def run(name: str, body: Body, groom: Groom, out_dir: str | os.PathLike, options
     identity = _identity(name, body, groom, kdsm.cell_size, thickness, options)
     if style_run is not None:
         identity["styles"] = json.loads(json.dumps(body.extras["styles"], default=str))
-    todo_all = frames
-    workers = options.workers if options.workers is not None else default_workers(groom.particle_count, len(todo_all))
+    workers = options.workers if options.workers is not None else default_workers(groom.particle_count, len(frames))
     if dyn_cfg is not None and options.workers is None:
         workers = 1
     _check_mode(options, workers)
