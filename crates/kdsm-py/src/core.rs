@@ -1,7 +1,6 @@
 //! Bindings of the KDSM pipeline stages: lattice, build, embedding, skinning, kinematic step.
-use kdsm_core::geometry::body_distance::BodyDistance;
-use kdsm_core::geometry::sdf_grid::DistanceBounds;
 use kdsm_core::hair::kdsm_distance::KdsmDistance;
+use kdsm_core::hair::exact_body::ExactBody;
 use kdsm_core::hair::{embedding, kinematic};
 use kdsm_core::mesh::bcc::{build_kdsm, BccLattice, BuildError, KdsmRegion};
 use kdsm_core::skin::{lbs, weights};
@@ -10,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, shape_text, to_numpy_rows};
+use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, shape_text, to_numpy_rows, new_rows, NewArray};
 
 /// bcc_lattice(lo, hi, cell, pad) -> (origin (3,), dims (3,), vertices (V,3) f32):
 /// the BCC lattice covering the box lo..hi (m) with cubes of `cell` m, `pad` extra cubes per side.
@@ -97,9 +96,10 @@ fn reconstruct<'py>(
     let e = flat(&tet, "tet", Some(b.len()))?;
     check_indices(t, v.len(), "tets")?;
     check_index_list(e, t.len(), "tet", "tets")?;
-    let mut out = vec![[0f32; 3]; b.len()];
-    py.detach(|| embedding::reconstruct(v, t, e, b, &mut out));
-    to_numpy_rows(py, out)
+    let mut out = new_rows::<f32, 3>(py, b.len());
+    let o = out.rows::<3>();
+    py.detach(|| embedding::reconstruct(v, t, e, b, o));
+    Ok(out.into_array())
 }
 
 /// skin_points(rest (V,3) f32, weights (V,J) f32, matrices (J,4,4) f64) -> (V,3) f32, linear blend skinning.
@@ -125,9 +125,10 @@ fn skin_points<'py>(
     let m = contiguous(&matrices, "matrices")?;
     // SAFETY: (J,4,4) contiguous f64 is J consecutive [f64; 16].
     let m: &[lbs::SkinMatrix] = unsafe { std::slice::from_raw_parts(m.as_ptr() as *const lbs::SkinMatrix, ms[0]) };
-    let mut out = vec![[0f32; 3]; r.len()];
-    py.detach(|| lbs::skin_points(r, w, m, &mut out));
-    to_numpy_rows(py, out)
+    let mut out = new_rows::<f32, 3>(py, r.len());
+    let o = out.rows::<3>();
+    py.detach(|| lbs::skin_points(r, w, m, o));
+    Ok(out.into_array())
 }
 
 /// transfer_weights(body_weights (N,J) f32, triangles (M,3) u32, closest_triangle (V,) u32,
@@ -184,9 +185,10 @@ fn root_positions<'py>(
     let b = rows::<f32, 3>(&root_bary, "root_bary", "float32")?;
     let t = flat(&root_triangle, "root_triangle", Some(b.len()))?;
     check_index_list(t, tris.len(), "root_triangle", "triangles")?;
-    let mut out = vec![[0f32; 3]; b.len()];
-    py.detach(|| kdsm_core::hair::roots::root_positions(v, tris, t, b, &mut out));
-    to_numpy_rows(py, out)
+    let mut out = new_rows::<f32, 3>(py, b.len());
+    let o = out.rows::<3>();
+    py.detach(|| kdsm_core::hair::roots::root_positions(v, tris, t, b, o));
+    Ok(out.into_array())
 }
 
 /// kinematic_step(kdsm_vertices (V,3) f32, tets (T,4) u32, strand_offsets (S+1,) u32,
@@ -225,12 +227,13 @@ fn kinematic_step<'py>(
     let rl = flat(&rest_lengths, "rest_lengths", Some(p))?;
     let (r, bv, bt) = roots_and_body_args(&roots, off, &body_vertices, &body_triangles, thickness)?;
     let rt = root_triangle_arg(root_triangle.as_ref(), r.len(), bt.len())?;
-    let mut out = vec![[0f32; 3]; p];
+    let mut out = new_rows::<f32, 3>(py, p);
+    let o = out.rows::<3>();
     let report = py.detach(|| {
         let strands = kinematic::EmbeddedStrands { strand_offsets: off, rest_lengths: rl, tet: e, bary: b };
         let params = kinematic::KinematicParams { thickness, pushout_iterations };
         with_pushout_body(bv, bt, rt, (v, t, phi), thickness, p, |body| {
-            kinematic::kinematic_step(v, t, &strands, r, body, &params, &mut out)
+            kinematic::kinematic_step(v, t, &strands, r, body, &params, o)
         })
     });
     points_and_report(py, out, &report)
@@ -270,14 +273,14 @@ pub(crate) fn roots_and_body_args<'a>(
 /// (points (P,3) f32, dict(max_length_error, max_penetration, pushed)) for Python.
 pub(crate) fn points_and_report<'py>(
     py: Python<'py>,
-    points: Vec<[f32; 3]>,
+    points: NewArray<'py, f32, numpy::Ix2>,
     report: &kinematic::KinematicReport,
 ) -> PyResult<Bound<'py, PyAny>> {
     let d = PyDict::new(py);
     d.set_item("max_length_error", report.max_length_error)?;
     d.set_item("max_penetration", report.max_penetration)?;
     d.set_item("pushed", report.pushed)?;
-    Ok((to_numpy_rows(py, points)?, d).into_pyobject(py)?.into_any())
+    Ok((points.into_array(), d).into_pyobject(py)?.into_any())
 }
 
 /// The deformed KDSM arguments of a hair step: vertices #V by 3, tets #T by 4 (checked against
@@ -337,14 +340,8 @@ pub(crate) fn with_pushout_body<R>(
     if bt.is_empty() {
         return f(None);
     }
-    let distance = BodyDistance::new(bv, bt);
-    let (lo, hi) = kdsm_core::geometry::bounds(bv);
-    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
-    // Finer cells skip more particles but cost more exact queries at the band: scale
-    // the grid with the particle count (16 to 256 cells along the longest axis).
-    let per_axis = ((particles as f64).cbrt() * 1.5).round().clamp(16.0, 256.0) as f32;
-    let bounds = DistanceBounds::new(&distance, bv, bt, 2.0 * thickness + 0.02 * extent, extent / per_axis);
-    f(Some(kinematic::Pushout::Exact(kinematic::PushoutBody { distance: &distance, bounds: &bounds, root_triangles })))
+    let body = ExactBody::new(bv, bt, thickness, particles);
+    f(Some(body.pushout(root_triangles)))
 }
 
 /// Adds this file's functions to the module.

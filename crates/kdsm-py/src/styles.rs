@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, to_numpy_rows};
+use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, to_numpy_rows, new_flat, new_rows};
 use crate::core::{
     deformed_kdsm_args, points_and_report, root_triangle_arg, roots_and_body_args, strand_offsets_arg, with_pushout_body,
 };
@@ -69,11 +69,12 @@ fn style_blend_step<'py>(
     }
     let (r, bv, bt) = roots_and_body_args(&roots, off, &body_vertices, &body_triangles, thickness)?;
     let rt = root_triangle_arg(root_triangle.as_ref(), r.len(), bt.len())?;
-    let mut out = vec![[0f32; 3]; p];
+    let mut out = new_rows::<f32, 3>(py, p);
+    let o = out.rows::<3>();
     let report = py.detach(|| {
         let params = KinematicParams { thickness, pushout_iterations };
         with_pushout_body(bv, bt, rt, (v, t, phi), thickness, p, |body| {
-            blend::blend_step(v, t, off, &styles, k, w, r, body, &params, &mut out)
+            blend::blend_step(v, t, off, &styles, k, w, r, body, &params, o)
         })
     });
     points_and_report(py, out, &report)
@@ -100,9 +101,10 @@ fn lagged_wetness<'py>(
     }
     let lv = flat(&level, "level", None)?;
     let sp = flat(&speed, "speed", Some(lv.len()))?;
-    let mut out = vec![0f32; lv.len()];
-    py.detach(|| wetness::lagged_wetness(&curve, scale, lv, sp, t, &mut out));
-    Ok(PyArray1::from_vec(py, out))
+    let mut out = new_flat::<f32>(py, lv.len());
+    let o = out.as_mut_slice();
+    py.detach(|| wetness::lagged_wetness(&curve, scale, lv, sp, t, o));
+    Ok(out.into_array())
 }
 
 /// (P,C) float32: per-particle attributes, the ramp blend at `wetness` (P,) of the styles'
@@ -143,9 +145,10 @@ fn style_primvars<'py>(
     let w = flat(&wetness, "wetness", None)?;
     let p = w.len();
     let bw = flat(&widths, "widths", Some(p))?;
-    let (mut col, mut spec, mut rough, mut wid) = (vec![[0f32; 3]; p], vec![0f32; p], vec![0f32; p], vec![0f32; p]);
-    py.detach(|| attributes::blend_primvars(k, vals, w, bw, &mut col, &mut spec, &mut rough, &mut wid));
-    Ok((to_numpy_rows(py, col)?, PyArray1::from_vec(py, spec), PyArray1::from_vec(py, rough), PyArray1::from_vec(py, wid))
+    let (mut col, mut spec, mut rough, mut wid) = (new_rows::<f32, 3>(py, p), new_flat(py, p), new_flat(py, p), new_flat(py, p));
+    let (c, s, r, wd) = (col.rows::<3>(), spec.as_mut_slice(), rough.as_mut_slice(), wid.as_mut_slice());
+    py.detach(|| attributes::blend_primvars(k, vals, w, bw, c, s, r, wd));
+    Ok((col.into_array(), spec.into_array(), rough.into_array(), wid.into_array())
         .into_pyobject(py)?
         .into_any())
 }

@@ -1,5 +1,6 @@
 //! Hair: fur generation, embedding, reconstruction, length preservation and pushout.
 pub mod embedding;
+pub mod exact_body;
 pub mod fur;
 pub mod kdsm_distance;
 pub mod kinematic;
