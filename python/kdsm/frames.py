@@ -44,6 +44,14 @@ class FrameContext:
     styles: object | None = None  # kdsm.styles.StyleRun: blendshape hair instead of one embedding
     kdsm_phi: np.ndarray | None = None
 
+    def __getstate__(self):
+        # The per-process output buffers stay in the process that made them.
+        return {k: v for k, v in self.__dict__.items() if k != "_buffers"}
+
+    def buffers(self) -> dict:
+        """This process's per-frame output buffers (see `compute_frame`)."""
+        return self.__dict__.setdefault("_buffers", {})
+
     def __setstate__(self, state):
         # Serializers (Dask's among them) may hand arrays back unaligned; the engine reads
         # arrays in place, so realign them once here rather than copying every frame.
@@ -111,11 +119,24 @@ class _Timer:
             self.times[name] = self.times.get(name, 0.0) + time.perf_counter() - t0
 
 
-def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, deform=None):
+def _buffer(buffers: dict | None, name: str, shape: tuple[int, ...]) -> np.ndarray | None:
+    """The float32 output buffer `name` of `shape` from `buffers` (made on first use), or None."""
+    if buffers is None:
+        return None
+    b = buffers.get(name)
+    if b is None or b.shape != shape:
+        b = buffers[name] = np.empty(shape, np.float32)
+    return b
+
+
+def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, deform=None, buffers: dict | None = None):
     """(body_vertices, hair, kdsm_vertices, stats) of `frame`: skinning, repair, kinematic step.
 
     `deform(frame, skinned (V,3)) -> (vertices (V,3), stats dict)`, when given, replaces the
     skinned KDSM the hair is reconstructed through (the dynamic KDSM); its stats join the frame's.
+    `buffers` (`ctx.buffers()`): the hair and wetness are written into arrays kept there from
+    frame to frame (hundreds of MB at production scale, which the kernel would otherwise zero
+    afresh every frame), so they are valid until the next call with the same buffers.
     """
     t = timer or _Timer()
     with t.stage("skin_body"):
@@ -129,19 +150,22 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, de
     if ctx.styles is not None:
         from kdsm.kinematic import KinematicReport
 
+        p = ctx.groom.particle_count
         with t.stage("wetness"):
-            wet = ctx.styles.wetness(ctx.groom, frame)
+            wb = _buffer(buffers, "wetness", (p,))
+            wet = ctx.styles.wetness(ctx.groom, frame) if wb is None else ctx.styles.wetness(ctx.groom, frame, out=wb)
         with t.stage("styles"):
             hair, rep = ctx.styles.styles.blend(kdsm_vertices, ctx.kdsm, ctx.groom, wet, body_vertices, ctx.body,
                                                 thickness=ctx.thickness,
                                                 pushout_iterations=ctx.styles.pushout_iterations,
-                                                kdsm_phi=ctx.kdsm_phi)
+                                                kdsm_phi=ctx.kdsm_phi, out=_buffer(buffers, "hair", (p, 3)))
         report = KinematicReport(float(rep["max_length_error"]), float(rep["max_penetration"]), int(rep["pushed"]))
     else:
         with t.stage("kinematic"):
             hair, report = kinematic_step(kdsm_vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
                                           thickness=ctx.thickness, rest_lengths=ctx.rest_lengths,
-                                          kdsm_phi=ctx.kdsm_phi)
+                                          kdsm_phi=ctx.kdsm_phi,
+                                          out=_buffer(buffers, "hair", (ctx.groom.particle_count, 3)))
     if not np.isfinite(hair).all():
         raise KdsmError(f"frame {frame}: the kinematic step produced non-finite positions")
     stats = {
@@ -162,15 +186,19 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, de
 
 
 def write_frame(ctx: FrameContext, run_dir: Path, frame: int, body_vertices, hair, kdsm_vertices, stats: dict,
-                timer: _Timer) -> dict:
-    """Writes a computed frame's layer, preview and (last) stats into `run_dir/frames`."""
+                timer: _Timer, buffers: dict | None = None) -> dict:
+    """Writes a computed frame's layer, preview and (last) stats into `run_dir/frames`; the
+    style primvars go through `buffers` as in `compute_frame`."""
     from kdsm.io.usd import write_frame_layer
 
     primvars = None
     if ctx.styles is not None:
         last = getattr(ctx.styles, "last", None)
         wet = last[1] if last is not None and last[0] == frame else ctx.styles.wetness(ctx.groom, frame)
-        primvars = ctx.styles.styles.attributes(wet, ctx.groom)
+        p = ctx.groom.particle_count
+        out = None if buffers is None else {"colour": _buffer(buffers, "colour", (p, 3)),
+                                            **{k: _buffer(buffers, k, (p,)) for k in ("specular", "roughness", "widths")}}
+        primvars = ctx.styles.styles.attributes(wet, ctx.groom, out=out)
     with timer.stage("write_usd"):
         write_frame_layer(frame_layer_path(run_dir, frame), frame, body_vertices=body_vertices, hair_points=hair,
                           widths=ctx.groom.widths if primvars is None else primvars["widths"],
@@ -193,8 +221,9 @@ def run_frame(ctx: FrameContext, run_dir: str | os.PathLike, frame: int) -> dict
     """Computes `frame` and writes its files into `run_dir/frames`; returns its stats.
     The unit of work of every executor (serial, local pool, Dask)."""
     t = _Timer()
-    body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, frame, t)
-    return write_frame(ctx, Path(run_dir), frame, body_vertices, hair, kdsm_vertices, stats, t)
+    buffers = ctx.buffers()
+    body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, frame, t, buffers=buffers)
+    return write_frame(ctx, Path(run_dir), frame, body_vertices, hair, kdsm_vertices, stats, t, buffers)
 
 
 def dynamic_frames(ctx: FrameContext, frames: list[int], cfg: dict):

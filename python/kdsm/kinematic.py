@@ -46,6 +46,7 @@ def kinematic_step(
     pushout: bool = True,
     pushout_iterations: int = 8,
     kdsm_phi: np.ndarray | None = None,
+    out: np.ndarray | None = None,
 ) -> tuple[np.ndarray, KinematicReport]:
     """Hair particle positions (P,3) float32 for one frame.
 
@@ -54,7 +55,7 @@ def kinematic_step(
     pushes particles closer than `thickness` metres to the body back out: exactly against
     the deformed body mesh, or, given `kdsm_phi` (V,) (see `kdsm.tetmesh.kdsm_phi`), by the
     body's distance carried by the KDSM (the paper's pushout: faster, as accurate as the
-    KDSM near the skin).
+    KDSM near the skin). `out` (P,3) float32: written into and returned instead of a new array.
     """
     if rest_lengths is None:
         rest_lengths = groom.rest_lengths()
@@ -73,6 +74,7 @@ def kinematic_step(
         int(pushout_iterations) if pushout else 0,
         kdsm_phi=None if kdsm_phi is None else np.ascontiguousarray(kdsm_phi, np.float32),
         root_triangle=np.ascontiguousarray(groom.root_triangle, np.uint32),
+        out=out,
     )
     return points, KinematicReport(
         float(report["max_length_error"]), float(report["max_penetration"]), int(report["pushed"])

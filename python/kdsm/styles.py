@@ -163,10 +163,11 @@ class StyleSet:
 
     def blend(self, kdsm_vertices: np.ndarray, kdsm: Kdsm, groom: Groom, wetness: np.ndarray,
               body_vertices: np.ndarray, body: Body, *, thickness: float, pushout_iterations: int = 8,
-              kdsm_phi: np.ndarray | None = None):
+              kdsm_phi: np.ndarray | None = None, out: np.ndarray | None = None):
         """(P,3) hair positions and the report dict: the styles through the deformed KDSM,
         blended by `wetness` (P,) along the ramp, then length preservation and pushout (by the
-        KDSM-carried distance `kdsm_phi` (V,) when given, else the exact deformed body)."""
+        KDSM-carried distance `kdsm_phi` (V,) when given, else the exact deformed body).
+        `out` (P,3) float32: written into and returned instead of a new array."""
         if not len(self):
             raise KdsmError("styles: the style set is empty")
         st = self.ordered()
@@ -176,15 +177,18 @@ class StyleSet:
             [s.embedding.bary for s in st], [s.rest_lengths for s in st], self.knots(),
             np.ascontiguousarray(wetness, np.float32), roots, body_vertices, body.triangles, float(thickness),
             int(pushout_iterations), kdsm_phi=None if kdsm_phi is None else np.ascontiguousarray(kdsm_phi, np.float32),
-            root_triangle=np.ascontiguousarray(groom.root_triangle, np.uint32))
+            root_triangle=np.ascontiguousarray(groom.root_triangle, np.uint32), out=out)
 
-    def attributes(self, wetness: np.ndarray, groom: Groom) -> dict[str, np.ndarray]:
+    def attributes(self, wetness: np.ndarray, groom: Groom,
+                   out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
         """Per-point render primvars blended by `wetness` (P,): colour (P,3), specular (P,),
-        roughness (P,), widths (P,) m."""
+        roughness (P,), widths (P,) m. `out`: a dict of those four float32 arrays (e.g. the
+        previous frame's) to write into and return instead of new ones."""
         values = np.array([s.render.row() for s in self.ordered()], np.float32)
         colour, specular, roughness, widths = _core.style_primvars(
             self.knots(), values, np.ascontiguousarray(wetness, np.float32),
-            np.ascontiguousarray(groom.widths, np.float32))
+            np.ascontiguousarray(groom.widths, np.float32),
+            out=None if out is None else tuple(out[k] for k in ("colour", "specular", "roughness", "widths")))
         return {"colour": colour, "specular": specular, "roughness": roughness, "widths": widths}
 
 
@@ -359,7 +363,8 @@ class StyleRun:
     fps: float
     pushout_iterations: int = 8
 
-    def wetness(self, groom: Groom, frame: int) -> np.ndarray:
+    def wetness(self, groom: Groom, frame: int, out: np.ndarray | None = None) -> np.ndarray:
+        """(P,) float32: each particle's look at `frame`, into `out` (P,) when given."""
         # The water curve and the per-particle rest heights are the same every frame: build
         # them once per groom (no per-frame (P,) copies).
         cache = getattr(self, "_curve_cache", None)
@@ -369,7 +374,7 @@ class StyleRun:
                      np.ascontiguousarray(self.speed, np.float32), self.speed, self.source)
             self._curve_cache = cache
         _, times, values, scale, level, speed = cache[:6]
-        return _core.lagged_wetness(times, values, scale, level, speed, float(frame / self.fps))
+        return _core.lagged_wetness(times, values, scale, level, speed, float(frame / self.fps), out=out)
 
 
 def _source(cfg: dict):

@@ -12,14 +12,15 @@
 //!   They view contiguous input and copy only strided input.
 //!
 //! Output goes the other way without copying: `to_numpy_rows` hands a `Vec` to numpy, and
-//! `NewArray` lets Rust write straight into a new numpy array. The latter is for big per-frame
-//! outputs: numpy's allocator asks the kernel for huge pages for large arrays, so a fresh
-//! 500 MB output is written in about a fifth of the time a `Vec` spends in 4 KiB page faults.
+//! `OutArray` lets Rust write straight into a numpy array, new or passed in (`out=`). The
+//! latter is for big per-frame outputs: numpy's allocator asks the kernel for huge pages for
+//! large arrays, so a fresh 500 MB output is written in about a fifth of the time a `Vec`
+//! spends in 4 KiB page faults, and a buffer passed back every frame skips even that.
 use std::borrow::Cow;
 use std::ops::Deref;
 
 use numpy::ndarray::Dimension;
-use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyReadonlyArrayDyn, PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -261,41 +262,88 @@ pub fn check_index_list(items: &[u32], bound: usize, name: &str, what: &str) -> 
     }
 }
 
-/// A new numpy array of zeros (allocated by numpy) for Rust to fill before Python sees it.
-/// Only `new_rows` and `new_flat` make one, so the array is contiguous and nothing else refers
-/// to it until `into_array`.
-pub struct NewArray<'py, T: Element, D: Dimension> {
-    array: Bound<'py, numpy::PyArray<T, D>>,
+/// An output array for Rust to fill: a new numpy array of zeros (allocated by numpy), or one
+/// the caller passed in to be overwritten (`out=`, a buffer kept from frame to frame, which
+/// saves the kernel zeroing fresh pages every frame). Only `out_rows` and `out_flat` make
+/// one, so the array is contiguous and, until `into_array`, written through this value alone.
+pub enum OutArray<'py, T: Element, D: Dimension> {
+    /// Made here.
+    New(Bound<'py, numpy::PyArray<T, D>>),
+    /// The caller's, mutably borrowed (numpy's borrow checking refuses it if it aliases an input).
+    Given(PyReadwriteArray<'py, T, D>),
 }
 
-/// A new (N, K) float or integer array, zeros.
-pub fn new_rows<'py, T: Element, const K: usize>(py: Python<'py>, n: usize) -> NewArray<'py, T, numpy::Ix2> {
-    NewArray { array: PyArray2::zeros(py, [n, K], false) }
+/// The (n, K) output `name`: `given` when passed (checked: float32/uint32 as typed, shape
+/// (n, K), C-contiguous, writeable), else a new array of zeros.
+pub fn out_rows<'py, T: Element, const K: usize>(
+    py: Python<'py>,
+    given: Option<PyReadwriteArray2<'py, T>>,
+    n: usize,
+    name: &str,
+) -> PyResult<OutArray<'py, T, numpy::Ix2>> {
+    match given {
+        None => Ok(OutArray::New(PyArray2::zeros(py, [n, K], false))),
+        Some(a) => {
+            if a.shape() != [n, K] || !a.is_c_contiguous() {
+                return Err(PyValueError::new_err(format!(
+                    "{name}: expected a C-contiguous ({n},{K}) array to write into, got {}{}",
+                    shape_text(a.shape()), if a.is_c_contiguous() { "" } else { " (not contiguous)" })));
+            }
+            Ok(OutArray::Given(a))
+        }
+    }
 }
 
-/// A new (N,) array, zeros.
-pub fn new_flat<'py, T: Element>(py: Python<'py>, n: usize) -> NewArray<'py, T, numpy::Ix1> {
-    NewArray { array: PyArray1::zeros(py, n, false) }
+/// The (n,) output `name`, as `out_rows`.
+pub fn out_flat<'py, T: Element>(
+    py: Python<'py>,
+    given: Option<PyReadwriteArray1<'py, T>>,
+    n: usize,
+    name: &str,
+) -> PyResult<OutArray<'py, T, numpy::Ix1>> {
+    match given {
+        None => Ok(OutArray::New(PyArray1::zeros(py, n, false))),
+        Some(a) => {
+            if a.shape() != [n] || !a.is_c_contiguous() {
+                return Err(PyValueError::new_err(format!(
+                    "{name}: expected a C-contiguous ({n},) array to write into, got {}", shape_text(a.shape()))));
+            }
+            Ok(OutArray::Given(a))
+        }
+    }
 }
 
-impl<'py, T: Element, D: Dimension> NewArray<'py, T, D> {
+impl<'py, T: Element, D: Dimension> OutArray<'py, T, D> {
     /// All elements, in C order.
     pub fn as_mut_slice(&mut self) -> &mut [T] {
-        // SAFETY: the array was made by `new_rows`/`new_flat` (contiguous) and only this value
-        // refers to it; `&mut self` makes the slice the one access.
-        unsafe { self.array.as_slice_mut() }.expect("a new numpy array is contiguous")
+        match self {
+            // SAFETY: made by `out_rows`/`out_flat` (contiguous) and only this value refers to
+            // it; `&mut self` makes the slice the one access.
+            OutArray::New(a) => unsafe { a.as_slice_mut() }.expect("a new numpy array is contiguous"),
+            OutArray::Given(a) => a.as_slice_mut().expect("checked contiguous"),
+        }
     }
 
-    /// The array, for Python.
+    /// The array, for Python (the caller's own object when it was given).
     pub fn into_array(self) -> Bound<'py, numpy::PyArray<T, D>> {
-        self.array
+        match self {
+            OutArray::New(a) => a,
+            OutArray::Given(a) => {
+                let array: &Bound<'py, numpy::PyArray<T, D>> = &a;
+                array.clone()
+            }
+        }
     }
 }
 
-impl<'py, T: Element> NewArray<'py, T, numpy::Ix2> {
+impl<'py, T: Element> OutArray<'py, T, numpy::Ix2> {
     /// The rows of an (N, K) array.
     pub fn rows<const K: usize>(&mut self) -> &mut [[T; K]] {
-        assert_eq!(self.array.shape()[1], K, "row width");
+        let width = match self {
+            OutArray::New(a) => a.shape()[1],
+            OutArray::Given(a) => a.shape()[1],
+        };
+        assert_eq!(width, K, "row width");
         self.as_mut_slice().as_chunks_mut::<K>().0
     }
 }

@@ -4,12 +4,12 @@ use kdsm_core::hair::exact_body::ExactBody;
 use kdsm_core::hair::{embedding, kinematic};
 use kdsm_core::mesh::bcc::{build_kdsm, BccLattice, BuildError, KdsmRegion};
 use kdsm_core::skin::{lbs, weights};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, shape_text, to_numpy_rows, new_rows, NewArray};
+use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, shape_text, to_numpy_rows, out_rows, OutArray};
 
 /// bcc_lattice(lo, hi, cell, pad) -> (origin (3,), dims (3,), vertices (V,3) f32):
 /// the BCC lattice covering the box lo..hi (m) with cubes of `cell` m, `pad` extra cubes per side.
@@ -96,7 +96,7 @@ fn reconstruct<'py>(
     let e = flat(&tet, "tet", Some(b.len()))?;
     check_indices(t, v.len(), "tets")?;
     check_index_list(e, t.len(), "tet", "tets")?;
-    let mut out = new_rows::<f32, 3>(py, b.len());
+    let mut out = out_rows::<f32, 3>(py, None, b.len(), "out")?;
     let o = out.rows::<3>();
     py.detach(|| embedding::reconstruct(v, t, e, b, o));
     Ok(out.into_array())
@@ -125,7 +125,7 @@ fn skin_points<'py>(
     let m = contiguous(&matrices, "matrices")?;
     // SAFETY: (J,4,4) contiguous f64 is J consecutive [f64; 16].
     let m: &[lbs::SkinMatrix] = unsafe { std::slice::from_raw_parts(m.as_ptr() as *const lbs::SkinMatrix, ms[0]) };
-    let mut out = new_rows::<f32, 3>(py, r.len());
+    let mut out = out_rows::<f32, 3>(py, None, r.len(), "out")?;
     let o = out.rows::<3>();
     py.detach(|| lbs::skin_points(r, w, m, o));
     Ok(out.into_array())
@@ -185,7 +185,7 @@ fn root_positions<'py>(
     let b = rows::<f32, 3>(&root_bary, "root_bary", "float32")?;
     let t = flat(&root_triangle, "root_triangle", Some(b.len()))?;
     check_index_list(t, tris.len(), "root_triangle", "triangles")?;
-    let mut out = new_rows::<f32, 3>(py, b.len());
+    let mut out = out_rows::<f32, 3>(py, None, b.len(), "out")?;
     let o = out.rows::<3>();
     py.detach(|| kdsm_core::hair::roots::root_positions(v, tris, t, b, o));
     Ok(out.into_array())
@@ -198,9 +198,10 @@ fn root_positions<'py>(
 /// pushed)). `kdsm_phi` (V,) f32, the body's signed distance at the reference KDSM vertices (m):
 /// pushout by that field, linear in each tet, instead of the exact deformed body.
 /// `root_triangle` (S,) u32, each strand's body triangle: where its first query starts.
+/// `out` (P,3) f32: written into and returned instead of a new array (a per-frame buffer).
 #[pyfunction]
 #[pyo3(signature = (kdsm_vertices, tets, strand_offsets, rest_lengths, tet, bary, roots, body_vertices,
-                    body_triangles, thickness, pushout_iterations, kdsm_phi = None, root_triangle = None))]
+                    body_triangles, thickness, pushout_iterations, kdsm_phi = None, root_triangle = None, out = None))]
 #[allow(clippy::too_many_arguments)]
 fn kinematic_step<'py>(
     py: Python<'py>,
@@ -217,6 +218,7 @@ fn kinematic_step<'py>(
     pushout_iterations: usize,
     kdsm_phi: Option<PyReadonlyArray1<'py, f32>>,
     root_triangle: Option<PyReadonlyArray1<'py, u32>>,
+    out: Option<PyReadwriteArray2<'py, f32>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let (v, t, phi) = deformed_kdsm_args(&kdsm_vertices, &tets, kdsm_phi.as_ref())?;
     let b = rows::<f32, 3>(&bary, "bary", "float32")?;
@@ -227,12 +229,12 @@ fn kinematic_step<'py>(
     let rl = flat(&rest_lengths, "rest_lengths", Some(p))?;
     let (r, bv, bt) = roots_and_body_args(&roots, off, &body_vertices, &body_triangles, thickness)?;
     let rt = root_triangle_arg(root_triangle.as_ref(), r.len(), bt.len())?;
-    let mut out = new_rows::<f32, 3>(py, p);
+    let mut out = out_rows::<f32, 3>(py, out, p, "out")?;
     let o = out.rows::<3>();
     let report = py.detach(|| {
         let strands = kinematic::EmbeddedStrands { strand_offsets: off, rest_lengths: rl, tet: e, bary: b };
         let params = kinematic::KinematicParams { thickness, pushout_iterations };
-        with_pushout_body(bv, bt, rt, (v, t, phi), thickness, p, |body| {
+        with_pushout_body(bv, bt, rt, (v, t, phi), thickness, |body| {
             kinematic::kinematic_step(v, t, &strands, r, body, &params, o)
         })
     });
@@ -273,7 +275,7 @@ pub(crate) fn roots_and_body_args<'a>(
 /// (points (P,3) f32, dict(max_length_error, max_penetration, pushed)) for Python.
 pub(crate) fn points_and_report<'py>(
     py: Python<'py>,
-    points: NewArray<'py, f32, numpy::Ix2>,
+    points: OutArray<'py, f32, numpy::Ix2>,
     report: &kinematic::KinematicReport,
 ) -> PyResult<Bound<'py, PyAny>> {
     let d = PyDict::new(py);
@@ -330,7 +332,6 @@ pub(crate) fn with_pushout_body<R>(
     root_triangles: Option<&[u32]>,
     kdsm: (&[[f32; 3]], &[[u32; 4]], Option<&[f32]>),
     thickness: f32,
-    particles: usize,
     f: impl FnOnce(Option<kinematic::Pushout>) -> R,
 ) -> R {
     if let (v, t, Some(phi)) = kdsm {
@@ -340,7 +341,7 @@ pub(crate) fn with_pushout_body<R>(
     if bt.is_empty() {
         return f(None);
     }
-    let body = ExactBody::new(bv, bt, thickness, particles);
+    let body = ExactBody::new(bv, bt, thickness);
     f(Some(body.pushout(root_triangles)))
 }
 

@@ -3,12 +3,12 @@
 use kdsm_core::geometry::body_distance::BodyDistance;
 use kdsm_core::hair::kinematic::KinematicParams;
 use kdsm_core::styles::{attributes, blend, clump, matte, ramp, sag, wetness};
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, to_numpy_rows, new_flat, new_rows};
+use crate::convert::{check_count, check_index_list, check_indices, contiguous, flat, rows, to_numpy_rows, out_flat, out_rows};
 use crate::core::{
     deformed_kdsm_args, points_and_report, root_triangle_arg, roots_and_body_args, strand_offsets_arg, with_pushout_body,
 };
@@ -29,7 +29,7 @@ fn knots_of<'a>(arr: &'a PyReadonlyArray1<'_, f32>) -> PyResult<&'a [f32]> {
 #[pyfunction]
 #[pyo3(signature = (kdsm_vertices, tets, strand_offsets_, style_tet, style_bary, style_rest_lengths, knots, wetness,
                     roots, body_vertices, body_triangles, thickness, pushout_iterations, kdsm_phi = None,
-                    root_triangle = None))]
+                    root_triangle = None, out = None))]
 #[allow(clippy::too_many_arguments)]
 fn style_blend_step<'py>(
     py: Python<'py>,
@@ -48,6 +48,7 @@ fn style_blend_step<'py>(
     pushout_iterations: usize,
     kdsm_phi: Option<PyReadonlyArray1<'py, f32>>,
     root_triangle: Option<PyReadonlyArray1<'py, u32>>,
+    out: Option<PyReadwriteArray2<'py, f32>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let (v, t, phi) = deformed_kdsm_args(&kdsm_vertices, &tets, kdsm_phi.as_ref())?;
     let k = knots_of(&knots)?;
@@ -69,11 +70,11 @@ fn style_blend_step<'py>(
     }
     let (r, bv, bt) = roots_and_body_args(&roots, off, &body_vertices, &body_triangles, thickness)?;
     let rt = root_triangle_arg(root_triangle.as_ref(), r.len(), bt.len())?;
-    let mut out = new_rows::<f32, 3>(py, p);
+    let mut out = out_rows::<f32, 3>(py, out, p, "out")?;
     let o = out.rows::<3>();
     let report = py.detach(|| {
         let params = KinematicParams { thickness, pushout_iterations };
-        with_pushout_body(bv, bt, rt, (v, t, phi), thickness, p, |body| {
+        with_pushout_body(bv, bt, rt, (v, t, phi), thickness, |body| {
             blend::blend_step(v, t, off, &styles, k, w, r, body, &params, o)
         })
     });
@@ -81,8 +82,10 @@ fn style_blend_step<'py>(
 }
 
 /// (P,) float32: each particle's lagged look at time `t` (s) for the water curve (`times`,
-/// `values`), `clamp(scale·(C − level), 0, 1)` followed at `speed` (P,) 1/s (inf: no lag).
+/// `values`), `clamp(scale·(C − level), 0, 1)` followed at `speed` (P,) 1/s (inf: no lag); into
+/// `out` (P,) when given.
 #[pyfunction]
+#[pyo3(signature = (times, values, scale, level, speed, t, out = None))]
 fn lagged_wetness<'py>(
     py: Python<'py>,
     times: Vec<f32>,
@@ -91,6 +94,7 @@ fn lagged_wetness<'py>(
     level: PyReadonlyArray1<'py, f32>,
     speed: PyReadonlyArray1<'py, f32>,
     t: f64,
+    out: Option<PyReadwriteArray1<'py, f32>>,
 ) -> PyResult<Bound<'py, PyArray1<f32>>> {
     let curve = wetness::Curve { times, values };
     if !curve.is_valid() {
@@ -101,7 +105,7 @@ fn lagged_wetness<'py>(
     }
     let lv = flat(&level, "level", None)?;
     let sp = flat(&speed, "speed", Some(lv.len()))?;
-    let mut out = new_flat::<f32>(py, lv.len());
+    let mut out = out_flat::<f32>(py, out, lv.len(), "out")?;
     let o = out.as_mut_slice();
     py.detach(|| wetness::lagged_wetness(&curve, scale, lv, sp, t, o));
     Ok(out.into_array())
@@ -130,14 +134,16 @@ fn blend_attributes<'py>(
 /// The render primvars in one fused pass: the ramp blend at `wetness` (P,) of the styles'
 /// render rows `values` (S,6) (colour r, g, b, specular, roughness, width scale) along `knots`
 /// (S,), with `widths` (P,) m the groom's widths. Returns ((P,3) colour, (P,) specular,
-/// (P,) roughness, (P,) widths), float32.
+/// (P,) roughness, (P,) widths), float32; into `out` (those four arrays) when given.
 #[pyfunction]
+#[pyo3(signature = (knots, values, wetness, widths, out = None))]
 fn style_primvars<'py>(
     py: Python<'py>,
     knots: PyReadonlyArray1<'py, f32>,
     values: PyReadonlyArray2<'py, f32>,
     wetness: PyReadonlyArray1<'py, f32>,
     widths: PyReadonlyArray1<'py, f32>,
+    out: Option<(PyReadwriteArray2<'py, f32>, PyReadwriteArray1<'py, f32>, PyReadwriteArray1<'py, f32>, PyReadwriteArray1<'py, f32>)>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let k = knots_of(&knots)?;
     let vals = rows::<f32, 6>(&values, "values", "float32")?;
@@ -145,7 +151,13 @@ fn style_primvars<'py>(
     let w = flat(&wetness, "wetness", None)?;
     let p = w.len();
     let bw = flat(&widths, "widths", Some(p))?;
-    let (mut col, mut spec, mut rough, mut wid) = (new_rows::<f32, 3>(py, p), new_flat(py, p), new_flat(py, p), new_flat(py, p));
+    let (oc, os, or, ow) = match out {
+        Some((c, s, r, w)) => (Some(c), Some(s), Some(r), Some(w)),
+        None => (None, None, None, None),
+    };
+    let (mut col, mut spec, mut rough, mut wid) =
+        (out_rows::<f32, 3>(py, oc, p, "out colour")?, out_flat(py, os, p, "out specular")?,
+         out_flat(py, or, p, "out roughness")?, out_flat(py, ow, p, "out widths")?);
     let (c, s, r, wd) = (col.rows::<3>(), spec.as_mut_slice(), rough.as_mut_slice(), wid.as_mut_slice());
     py.detach(|| attributes::blend_primvars(k, vals, w, bw, c, s, r, wd));
     Ok((col.into_array(), spec.into_array(), rough.into_array(), wid.into_array())

@@ -7,6 +7,9 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
+mod near_grid;
+pub use near_grid::{NearAnswer, NearGrid};
+
 /// The closest point on the body to a query point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClosestPoint {
@@ -63,6 +66,8 @@ pub struct BodyDistance {
     vertex_normals: Vec<DVec3>,
     /// Below this distance (metres) a query point counts as on the surface.
     surface_epsilon: f64,
+    /// The near grid of the current pose, when built (`build_near_grid`).
+    near: Option<NearGrid>,
 }
 
 fn dv(v: [f32; 3]) -> DVec3 {
@@ -362,6 +367,7 @@ impl BodyDistance {
             edge_normals,
             vertex_normals,
             surface_epsilon: 0.0,
+            near: None,
         };
         body.surface_epsilon = body.epsilon();
         body
@@ -404,6 +410,9 @@ impl BodyDistance {
         self.edge_normals = e;
         self.vertex_normals = v;
         self.surface_epsilon = self.epsilon();
+        if let Some((m, c)) = self.near.as_ref().map(|g| (g.margin(), g.cell_size())) {
+            self.build_near_grid(m, c);
+        }
     }
 
     /// Closest point on the body to `p` (metres) if it lies within `max_distance` (metres,
@@ -480,12 +489,7 @@ impl BodyDistance {
             // Pop the next subtree still closer than the best so far.
             loop {
                 if top == 0 {
-                    return best.map(|slot| {
-                        let pd = dv(p);
-                        let [a, b, c] = self.slot_positions[slot as usize].map(dv);
-                        let (q, w, f) = closest_on_triangle(pd, a, b, c);
-                        self.finish(pd, slot, q, w, f)
-                    });
+                    return best.map(|slot| self.finish_slot(p, slot));
                 }
                 top -= 1;
                 if stack[top].1 <= best_d2 {
@@ -494,6 +498,14 @@ impl BodyDistance {
                 }
             }
         }
+    }
+
+    /// The closest point of `p` on the triangle in leaf `slot`, redone in f64, with its sign.
+    fn finish_slot(&self, p: [f32; 3], slot: u32) -> ClosestPoint {
+        let pd = dv(p);
+        let [a, b, c] = self.slot_positions[slot as usize].map(dv);
+        let (q, w, f) = closest_on_triangle(pd, a, b, c);
+        self.finish(pd, slot, q, w, f)
     }
 
     fn finish(&self, p: DVec3, slot: u32, q: DVec3, w: [f64; 3], f: Feature) -> ClosestPoint {

@@ -11,8 +11,7 @@
 use rayon::prelude::*;
 
 use super::embedding::reconstruct_one;
-use crate::geometry::sdf::SignedDistance;
-use crate::geometry::sdf_grid::DistanceBounds;
+use crate::geometry::body_distance::{BodyDistance, NearAnswer};
 use super::kdsm_distance::KdsmDistance;
 
 /// Options of the kinematic step.
@@ -46,10 +45,9 @@ pub struct EmbeddedStrands<'a> {
 /// The body a frame's hair is pushed out of.
 #[derive(Clone, Copy)]
 pub struct PushoutBody<'a> {
-    /// Signed distance of the deformed body.
-    pub distance: &'a dyn SignedDistance,
-    /// Conservative bounds of that distance, to skip particles far from the body.
-    pub bounds: &'a DistanceBounds,
+    /// Signed distance of the deformed body; its near grid (`build_near_grid`, margin at
+    /// least the thickness) answers most particles, the BVH the rest.
+    pub distance: &'a BodyDistance,
     /// The body triangle each strand is rooted on (#S), the hint of its first closest-point
     /// query (None: unhinted).
     pub root_triangles: Option<&'a [u32]>,
@@ -247,10 +245,15 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
             prev_upper = phi;
         }
         if let Some(Pushout::Exact(body)) = body {
-            // The signed distance at the final y when a query already told it.
+            let distance = body.distance;
+            let margin = distance.near_grid().map_or(0.0, |g| g.margin());
+            // The signed distance at the final y when a query already told it (a lower bound
+            // where the near grid only proved it far enough out).
             let mut known = None;
             let mut upper = f32::INFINITY;
             let mut moved = false;
+            // Every y tried lies on the sphere of radius l around prev: this bounds its
+            // distance from below.
             let chained = prev_lower - l;
             // The outermost position tried, for a crease where the pushes do not converge.
             let mut best: Option<([f32; 3], f32)> = None;
@@ -259,15 +262,24 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                     known = Some(chained);
                     break;
                 }
-                let (lo, hi) = body.bounds.bounds(y);
-                if lo >= params.thickness {
-                    known = Some(lo);
-                    upper = hi;
-                    break;
-                }
-                let reach = lo.abs().max(hi.abs()) + params.thickness;
-                let Some(s) = body.distance.sample_near(y, reach, hint) else { break };
-                hint = Some(s.hint);
+                let s = match distance.closest_in_grid(y) {
+                    // No triangle within the margin (≥ the thickness): far enough out, when
+                    // the side is known or follows from the chained bound.
+                    Some(NearAnswer::Outside) => {
+                        known = Some(margin);
+                        break;
+                    }
+                    Some(NearAnswer::Clear) if chained > -margin => {
+                        known = Some(margin);
+                        break;
+                    }
+                    Some(NearAnswer::Closest(c)) => c,
+                    _ => match distance.closest_near(y, f32::INFINITY, hint) {
+                        Some(c) => c,
+                        None => break,
+                    },
+                };
+                hint = Some(s.triangle);
                 if s.signed_distance >= goal * 0.999 {
                     known = Some(s.signed_distance);
                     upper = s.signed_distance;
@@ -285,10 +297,9 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
             let lower = match known {
                 Some(sd) => sd,
                 None => {
-                    let (lo, hi) = body.bounds.bounds(y);
-                    let sample = if lo < 0.0 { body.distance.sample_near(y, lo.abs().max(hi.abs()), hint) } else { None };
-                    let last = sample.map_or(lo, |s| s.signed_distance);
-                    upper = sample.map_or(hi, |s| s.signed_distance);
+                    // The pushes ran out: keep the final y or the outermost one tried.
+                    let last = distance.closest_near(y, f32::INFINITY, hint).map_or(f32::INFINITY, |c| c.signed_distance);
+                    upper = last;
                     match best {
                         Some((b, sd)) if sd > last => {
                             y = b;
@@ -316,8 +327,8 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::sdf::Sphere;
     use crate::hair::embedding::embed;
+    use crate::hair::exact_body::ExactBody;
 
     /// A box of 5 tets around [-2, 2]³.
     fn big_box() -> (Vec<[f32; 3]>, Vec<[u32; 4]>) {
@@ -354,20 +365,20 @@ mod tests {
             }
         }
         let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
-        let sphere = Sphere { center: [0.0; 3], radius: 1.0 };
         let (sv, st) = crate::geometry::sdf::sphere_mesh(1.0, 4);
-        let bounds = DistanceBounds::new(&sphere, &sv, &st, 0.1, 0.05);
+        let sphere = ExactBody::new(&sv, &st, 0.01);
         let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
         let mut out = vec![[0.0; 3]; pts.len()];
         let params = KinematicParams { thickness: 0.01, pushout_iterations: 8 };
-        let r = kinematic_step(&v, &t, &strands, &roots, Some(Pushout::Exact(PushoutBody { distance: &sphere, bounds: &bounds, root_triangles: None })), &params, &mut out);
+        let r = kinematic_step(&v, &t, &strands, &roots, Some(sphere.pushout(None)), &params, &mut out);
         assert!(r.max_length_error < 1e-5, "{r:?}");
         assert!(r.pushed > 0);
         for (i, p) in out.iter().enumerate() {
             if off.contains(&(i as u32)) {
                 continue;
             }
-            assert!(sphere.signed_distance(*p) > 0.0099 * 0.99, "particle {i} at {}", sphere.signed_distance(*p));
+            let d = sphere.distance.signed_distance(*p);
+            assert!(d > 0.0099 * 0.99, "particle {i} at {d}");
         }
         assert!(r.max_penetration < 1e-6);
     }
@@ -415,11 +426,8 @@ mod tests {
 
     #[test]
     fn fur_clears_the_thickness_or_stands_a_full_segment_out() {
-        use crate::geometry::body_distance::BodyDistance;
         let (v, t) = big_box();
         let (sv, st) = crate::geometry::sdf::sphere_mesh(1.0, 5);
-        let body = BodyDistance::new(&sv, &st);
-        let bounds = DistanceBounds::new(&body, &sv, &st, 0.1, 0.05);
         for (seg, lean, thickness) in [(0.02f32, 1.3f32, 0.01f32), (0.004, 0.2, 0.01), (0.01, 1.5, 0.012)] {
             let (pts, off, rest) = fur_on_sphere(400, seg, lean);
             let e = embed(&v, &t, &pts);
@@ -427,7 +435,9 @@ mod tests {
             let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
             let params = KinematicParams { thickness, pushout_iterations: 8 };
             let mut out = vec![[0.0; 3]; pts.len()];
-            let a = kinematic_step(&v, &t, &strands, &roots, Some(Pushout::Exact(PushoutBody { distance: &body, bounds: &bounds, root_triangles: None })), &params, &mut out);
+            let exact = ExactBody::new(&sv, &st, thickness);
+            let body = &exact.distance;
+            let a = kinematic_step(&v, &t, &strands, &roots, Some(exact.pushout(None)), &params, &mut out);
             // f32 positions near 1 m: a few ulps of a 4 mm segment.
             assert!(a.max_length_error < 1e-4 && a.max_penetration < 1e-6, "{a:?}");
             for s in 0..off.len() - 1 {

@@ -53,7 +53,7 @@ impl Curve {
 /// starting at `l0`: `u1 − (u1 − u0)(1 − e)/(k dt) + (l0 − u0) e`, `e = exp(−k dt)`.
 #[inline]
 fn follow(l0: f64, u0: f64, u1: f64, dt: f64, k: f64) -> f64 {
-    if dt <= 0.0 {
+    if !(dt > 0.0) {
         return l0;
     }
     if !k.is_finite() {
@@ -61,21 +61,62 @@ fn follow(l0: f64, u0: f64, u1: f64, dt: f64, k: f64) -> f64 {
     }
     if l0 == u0 && u0 == u1 {
         // At rest on a constant input (dry before the water arrives, or soaked): no motion,
-        // exactly what the formula gives, without its exponentials.
+        // exactly what the formula gives, without its exponential.
         return l0;
     }
     let x = k * dt;
+    if !(x > 0.0) {
+        return l0;
+    }
     let e = (-x).exp();
-    // (1 − e)/x, with its series near 0 (x = 0: no motion at all) and exp_m1 for small x
-    // where 1 − e would cancel; beyond, 1 − e is accurate to ~1e-14 relative (one exp).
-    let g = if x < 1e-6 {
-        1.0 - 0.5 * x
-    } else if x < 1e-2 {
-        -(-x).exp_m1() / x
-    } else {
-        (1.0 - e) / x
-    };
+    if u0 == u1 {
+        return u0 + (l0 - u0) * e;
+    }
+    // (1 − e)/x: its series where 1 − e would cancel (relative error below 1e-13 either side
+    // of the switch), else directly.
+    let g = if x < 1e-2 { 1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0))) } else { (1.0 - e) / x };
     u1 - (u1 - u0) * g + (l0 - u0) * e
+}
+
+/// The look followed along consecutive pieces of the input, with runs of constant input
+/// merged into one piece (one exponential for, say, "soaked since the water passed").
+struct Lag {
+    l: f64,
+    k: f64,
+    /// A run of constant input `hold_u` lasting `hold` s, not yet applied.
+    hold_u: f64,
+    hold: f64,
+}
+
+impl Lag {
+    fn flush(&mut self) {
+        if self.hold > 0.0 {
+            self.l = follow(self.l, self.hold_u, self.hold_u, self.hold, self.k);
+            self.hold = 0.0;
+        }
+    }
+
+    /// A piece of input from `u0` to `u1` over `dt` s.
+    fn piece(&mut self, u0: f64, u1: f64, dt: f64) {
+        if !(dt > 0.0) {
+            return;
+        }
+        if u0 == u1 {
+            if self.hold > 0.0 && u0 != self.hold_u {
+                self.flush();
+            }
+            self.hold_u = u0;
+            self.hold += dt;
+        } else {
+            self.flush();
+            self.l = follow(self.l, u0, u1, dt, self.k);
+        }
+    }
+
+    fn finish(mut self) -> f64 {
+        self.flush();
+        self.l
+    }
 }
 
 /// What [`lagged`] needs of the curve at one time `t`, the same for every particle: the
@@ -86,8 +127,9 @@ struct AtTime {
     v0: f64,
     /// `C(t)`, for the no-lag case.
     c_at_t: f64,
-    /// (t0, t1, C(t0), C(t1)) of each key interval up to `t`.
-    segments: Vec<(f64, f64, f64, f64)>,
+    /// (t0, t1, C(t0), C(t1), dt/da) of each key interval up to `t`: da/dt the slope of
+    /// scale·C there (0 where it is flat).
+    segments: Vec<(f64, f64, f64, f64, f64)>,
     /// Past the last key: (t − t_end, the last value) to relax toward.
     relax: Option<(f64, f64)>,
     /// The largest value of the curve on [t_start, t].
@@ -95,7 +137,7 @@ struct AtTime {
 }
 
 impl AtTime {
-    fn new(curve: &Curve, t: f64) -> AtTime {
+    fn new(curve: &Curve, scale: f64, t: f64) -> AtTime {
         let ts = &curve.times;
         let mut segments = Vec::with_capacity(ts.len());
         let mut relax = true;
@@ -104,7 +146,9 @@ impl AtTime {
             if t1 <= t0 {
                 break;
             }
-            segments.push((t0, t1, curve.values[i] as f64, curve.at(t1)));
+            let (c0, c1) = (curve.values[i] as f64, curve.at(t1));
+            let da = scale * (c1 - c0);
+            segments.push((t0, t1, c0, c1, if da != 0.0 { (t1 - t0) / da } else { 0.0 }));
             if ts[i + 1] as f64 >= t {
                 relax = false;
                 break;
@@ -126,7 +170,7 @@ impl AtTime {
 
     fn lagged(&self, scale: f64, level: f64, k: f64) -> f64 {
         let u = |c: f64| (scale * (c - level)).clamp(0.0, 1.0);
-        let mut l = u(self.v0);
+        let l = u(self.v0);
         if self.t <= self.t_start || !k.is_finite() {
             return if k.is_finite() { l } else { u(self.c_at_t) };
         }
@@ -134,54 +178,48 @@ impl AtTime {
             // The water never reached this particle: every piece is at rest at 0.
             return l;
         }
-        let k = k.max(0.0);
-        for &(t0, t1, c0, c1) in &self.segments {
-            // Split [t0, t1] where scale·(C − level) crosses 0 and 1, so u is linear on each piece.
-            let mut cuts = [t0, t0, t0, t1];
-            let mut n = 1;
+        let mut lag = Lag { l, k: k.max(0.0), hold_u: 0.0, hold: 0.0 };
+        for &(t0, t1, c0, c1, per_a) in &self.segments {
+            // a = scale·(C − level) is linear on [t0, t1]; u = clamp(a, 0, 1) is linear
+            // between the times a crosses 0 and 1, where u is exactly 0 or 1.
             let a0 = scale * (c0 - level);
             let a1 = scale * (c1 - level);
-            if a1 != a0 {
-                let mut xs = [(0.0 - a0) / (a1 - a0), (1.0 - a0) / (a1 - a0)];
-                if xs[0] > xs[1] {
-                    xs.swap(0, 1);
-                }
-                for x in xs {
-                    if x > 0.0 && x < 1.0 {
-                        cuts[n] = t0 + x * (t1 - t0);
-                        n += 1;
-                    }
+            if a1 == a0 || !(t1 > t0) {
+                lag.piece(a0.clamp(0.0, 1.0), a1.clamp(0.0, 1.0), t1 - t0);
+                continue;
+            }
+            let at = |a: f64| t0 + (a - a0) * per_a;
+            // The crossings inside (t0, t1), in time order, each with u there.
+            let (first, second) = if a1 > a0 { ((0.0, at(0.0)), (1.0, at(1.0))) } else { ((1.0, at(1.0)), (0.0, at(0.0))) };
+            let (mut ta, mut ua) = (t0, a0.clamp(0.0, 1.0));
+            for (u, tc) in [first, second] {
+                if tc > ta && tc < t1 {
+                    lag.piece(ua, u, tc - ta);
+                    (ta, ua) = (tc, u);
                 }
             }
-            cuts[n] = t1;
-            let c_at = |tt: f64| c0 + (c1 - c0) * if t1 > t0 { (tt - t0) / (t1 - t0) } else { 0.0 };
-            for j in 0..n {
-                let (ta, tb) = (cuts[j], cuts[j + 1]);
-                l = follow(l, u(c_at(ta)), u(c_at(tb)), tb - ta, k);
-            }
+            lag.piece(ua, a1.clamp(0.0, 1.0), t1 - ta);
         }
-        match self.relax {
+        if let Some((dt, last)) = self.relax {
             // Past the last key the water is constant: relax toward it.
-            Some((dt, last)) => {
-                let ue = u(last);
-                follow(l, ue, ue, dt, k)
-            }
-            None => l,
+            let ue = u(last);
+            lag.piece(ue, ue, dt);
         }
+        lag.finish()
     }
 }
 
 /// The lagged look ℓ at time `t` (s) of a particle with water `clamp(scale·(C − level), 0, 1)`
 /// and speed `k` (1/s; ∞: no lag, ≤ 0: the look never moves from its start).
 pub fn lagged(curve: &Curve, scale: f64, level: f64, k: f64, t: f64) -> f64 {
-    AtTime::new(curve, t).lagged(scale, level, k)
+    AtTime::new(curve, scale, t).lagged(scale, level, k)
 }
 
 /// [`lagged`] for every particle: `level` #P and `speed` #P (1/s); writes `out` #P ∈ [0, 1].
 pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t: f64, out: &mut [f32]) {
     assert_eq!(level.len(), out.len(), "one level per particle");
     assert_eq!(speed.len(), out.len(), "one speed per particle");
-    let at = AtTime::new(curve, t);
+    let at = AtTime::new(curve, scale as f64, t);
     out.par_iter_mut().with_min_len(4096).zip(level.par_iter().zip(speed.par_iter())).for_each(|(o, (&lv, &k))| {
         *o = at.lagged(scale as f64, lv as f64, k as f64).clamp(0.0, 1.0) as f32;
     });

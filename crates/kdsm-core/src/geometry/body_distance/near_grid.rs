@@ -1,0 +1,340 @@
+//! The near grid: a uniform grid over the body whose every cell lists the triangles within
+//! a margin of it, so that pushout answers a particle from its own cell.
+//!
+//! A triangle left off a cell's list is farther than the margin `m` from every point of the
+//! cell. So for a point in the cell, the nearest listed triangle closer than `m` is the body's
+//! closest, and when no listed triangle is that close the body is at least `m` away. A cell
+//! whose list is empty has no surface within `m` anywhere in it, so its side (inside or
+//! outside) is that of every cell it touches without crossing a listed cell: a flood fill
+//! from the grid border marks the outside. Pushout only needs to know "at least the thickness
+//! out" or the exact closest point, so with `m` at least the thickness a particle costs a cell
+//! lookup and a few triangle tests, and building the grid costs no distance query at all.
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::{slot_distance2, triangle_box, BodyDistance, ClosestPoint};
+
+/// A cell beyond the margin of every triangle, by side.
+const OUTSIDE: u8 = 1;
+const INSIDE: u8 = 2;
+
+/// The near grid of one body pose (lists hold BVH leaf slots).
+#[derive(Clone, Debug)]
+pub struct NearGrid {
+    origin: [f32; 3],
+    cell: f32,
+    dims: [usize; 3],
+    /// Distance within which every triangle is listed, m.
+    margin: f32,
+    /// CSR offsets into `entries` per cell (x fastest), #cells + 1.
+    offsets: Vec<u32>,
+    /// Listed slots, in slot order per cell.
+    entries: Vec<u32>,
+    /// Per cell with an empty list: `OUTSIDE` or `INSIDE`; 0 for listed cells.
+    side: Vec<u8>,
+}
+
+/// What the near grid knows at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NearAnswer {
+    /// The body's closest point, which is nearer than the margin.
+    Closest(ClosestPoint),
+    /// No triangle is within the margin: the unsigned distance is at least the margin, side
+    /// unknown.
+    Clear,
+    /// At least the margin outside the body (an empty outside cell, or off the grid).
+    Outside,
+    /// At least the margin inside the body.
+    Inside,
+}
+
+impl NearGrid {
+    /// The grid of `body`'s current pose: cells of about `cell` m (at most 256 along the
+    /// longest axis), triangles listed within `margin` m.
+    pub(super) fn new(body: &BodyDistance, margin: f32, cell: f32) -> NearGrid {
+        let margin = margin.max(0.0);
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for t in &body.slot_positions {
+            let (a, b) = triangle_box(t);
+            for k in 0..3 {
+                lo[k] = lo[k].min(a[k]);
+                hi[k] = hi[k].max(b[k]);
+            }
+        }
+        if body.slot_positions.is_empty() {
+            (lo, hi) = ([0.0; 3], [0.0; 3]);
+        }
+        // One cell beyond the margin all round: every point off the grid is more than the
+        // margin outside, and the border cells are empty and outside (the fill's seeds).
+        let extent = (0..3).map(|k| hi[k] - lo[k] + 2.0 * margin).fold(0f32, f32::max);
+        let cell = cell.max(extent / 254.0).max(1e-6);
+        let pad = margin + cell;
+        let origin: [f32; 3] = std::array::from_fn(|k| lo[k] - pad);
+        let dims: [usize; 3] = std::array::from_fn(|k| ((hi[k] - lo[k] + 2.0 * pad) / cell).ceil().max(1.0) as usize + 1);
+        let n = dims[0] * dims[1] * dims[2];
+        let to_cell = |x: f32, k: usize| (((x - origin[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        // f32 rounding: list a triangle a hair beyond the margin rather than miss one inside it.
+        let grow = margin * (1.0 + 1e-5) + 1e-6 * extent;
+        let half = 0.5 * cell;
+        let half_diagonal = half * 3f32.sqrt();
+        // Per slot, the cells its margin box touches and whose centre is within reach of its
+        // plane (a cell farther than the margin from the plane is farther from the triangle).
+        let cells_of = |t: &[[f32; 3]; 3], out: &mut Vec<u32>| {
+            let (a, b) = triangle_box(t);
+            let c0: [usize; 3] = std::array::from_fn(|k| to_cell(a[k] - grow, k));
+            let c1: [usize; 3] = std::array::from_fn(|k| to_cell(b[k] + grow, k));
+            let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
+            let nrm = (p1 - p0).cross(p2 - p0);
+            let len = nrm.length();
+            let plane = (len > 0.0).then(|| (nrm / len, (nrm / len).dot(p0)));
+            for z in c0[2]..=c1[2] {
+                for y in c0[1]..=c1[1] {
+                    for x in c0[0]..=c1[0] {
+                        if let Some((nv, off)) = plane {
+                            let centre = Vec3::new(
+                                origin[0] + (x as f32 + 0.5) * cell,
+                                origin[1] + (y as f32 + 0.5) * cell,
+                                origin[2] + (z as f32 + 0.5) * cell,
+                            );
+                            if (nv.dot(centre) - off).abs() > grow + half_diagonal * (1.0 + 1e-5) {
+                                continue;
+                            }
+                        }
+                        out.push((x + dims[0] * (y + dims[1] * z)) as u32);
+                    }
+                }
+            }
+        };
+        let per_slot: Vec<Vec<u32>> = body
+            .slot_positions
+            .par_iter()
+            .with_min_len(256)
+            .map(|t| {
+                let mut v = Vec::new();
+                cells_of(t, &mut v);
+                v
+            })
+            .collect();
+        let mut counts = vec![0u32; n + 1];
+        for cells in &per_slot {
+            for &c in cells {
+                counts[c as usize + 1] += 1;
+            }
+        }
+        for i in 0..n {
+            counts[i + 1] += counts[i];
+        }
+        let offsets = counts;
+        let mut fill = offsets.clone();
+        let mut entries = vec![0u32; offsets[n] as usize];
+        for (slot, cells) in per_slot.iter().enumerate() {
+            for &c in cells {
+                entries[fill[c as usize] as usize] = slot as u32;
+                fill[c as usize] += 1;
+            }
+        }
+        drop(fill);
+        // Empty cells reached from the border without crossing a listed cell are outside.
+        let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
+        let mut stack: Vec<usize> = Vec::new();
+        let seed = |idx: usize, side: &mut Vec<u8>, stack: &mut Vec<usize>| {
+            if side[idx] == INSIDE {
+                side[idx] = OUTSIDE;
+                stack.push(idx);
+            }
+        };
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    if x == 0 || y == 0 || z == 0 || x + 1 == dims[0] || y + 1 == dims[1] || z + 1 == dims[2] {
+                        seed(x + dims[0] * (y + dims[1] * z), &mut side, &mut stack);
+                    }
+                }
+            }
+        }
+        let strides = [1usize, dims[0], dims[0] * dims[1]];
+        while let Some(idx) = stack.pop() {
+            let c = [idx % dims[0], (idx / dims[0]) % dims[1], idx / (dims[0] * dims[1])];
+            for axis in 0..3 {
+                if c[axis] > 0 {
+                    seed(idx - strides[axis], &mut side, &mut stack);
+                }
+                if c[axis] + 1 < dims[axis] {
+                    seed(idx + strides[axis], &mut side, &mut stack);
+                }
+            }
+        }
+        NearGrid { origin, cell, dims, margin, offsets, entries, side }
+    }
+
+    /// Distance within which every triangle is listed, m.
+    pub fn margin(&self) -> f32 {
+        self.margin
+    }
+
+    /// Cell edge length, m.
+    pub fn cell_size(&self) -> f32 {
+        self.cell
+    }
+
+    /// Mean list length over the cells with a list.
+    pub fn mean_list_len(&self) -> f64 {
+        let listed = self.side.iter().filter(|&&s| s == 0).count();
+        self.entries.len() as f64 / listed.max(1) as f64
+    }
+
+    /// The cell holding `p`, None off the grid.
+    #[inline]
+    fn cell_of(&self, p: [f32; 3]) -> Option<usize> {
+        let mut idx = [0usize; 3];
+        for k in 0..3 {
+            let u = (p[k] - self.origin[k]) / self.cell;
+            if !(u >= 0.0 && u < self.dims[k] as f32) {
+                return None;
+            }
+            idx[k] = u as usize;
+        }
+        Some(idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]))
+    }
+}
+
+impl BodyDistance {
+    /// Builds (or rebuilds) the near grid of the current pose: cells of about `cell` m,
+    /// triangles listed within `margin` m. `update_vertices` rebuilds it with the same sizes.
+    pub fn build_near_grid(&mut self, margin: f32, cell: f32) {
+        self.near = None;
+        self.near = Some(NearGrid::new(self, margin, cell));
+    }
+
+    /// The near grid, if built.
+    pub fn near_grid(&self) -> Option<&NearGrid> {
+        self.near.as_ref()
+    }
+
+    /// What the near grid tells of `p`; None when no grid is built.
+    pub fn closest_in_grid(&self, p: [f32; 3]) -> Option<NearAnswer> {
+        let grid = self.near.as_ref()?;
+        let Some(c) = grid.cell_of(p) else { return Some(NearAnswer::Outside) };
+        match grid.side[c] {
+            OUTSIDE => return Some(NearAnswer::Outside),
+            INSIDE => return Some(NearAnswer::Inside),
+            _ => {}
+        }
+        let pv = Vec3::from_array(p);
+        // Only triangles nearer than the margin matter: anything unlisted is farther.
+        let mut best_d2 = grid.margin * grid.margin;
+        let mut best: Option<u32> = None;
+        for &slot in &grid.entries[grid.offsets[c] as usize..grid.offsets[c + 1] as usize] {
+            let t = &self.slot_positions[slot as usize];
+            let mut box_d2 = 0f32;
+            for k in 0..3 {
+                let lo = t[0][k].min(t[1][k]).min(t[2][k]);
+                let hi = t[0][k].max(t[1][k]).max(t[2][k]);
+                let d = (lo - p[k]).max(p[k] - hi).max(0.0);
+                box_d2 += d * d;
+            }
+            if box_d2 >= best_d2 {
+                continue;
+            }
+            let d2 = slot_distance2(pv, t);
+            if d2 < best_d2 {
+                best_d2 = d2;
+                best = Some(slot);
+            }
+        }
+        Some(match best {
+            Some(slot) => NearAnswer::Closest(self.finish_slot(p, slot)),
+            None => NearAnswer::Clear,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::tests::{icosphere, Rng};
+    use super::*;
+
+    /// Two spheres almost touching: the lists must reach across the gap to stay exact there.
+    fn two_spheres() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let (mut v, mut t) = icosphere(0.3, 3);
+        let (v2, t2) = icosphere(0.3, 3);
+        let n = v.len() as u32;
+        v.extend(v2.iter().map(|p| [p[0] + 0.605, p[1], p[2]]));
+        t.extend(t2.iter().map(|tri| tri.map(|i| i + n)));
+        (v, t)
+    }
+
+    fn check_against_the_bvh(d: &BodyDistance, margin: f32, seed: u64, count: usize) -> [usize; 4] {
+        let mut rng = Rng(seed);
+        let mut seen = [0usize; 4];
+        for _ in 0..count {
+            let p = [
+                (rng.uniform() * 1.5 - 0.45) as f32,
+                (rng.uniform() * 0.9 - 0.45) as f32,
+                (rng.uniform() * 0.9 - 0.45) as f32,
+            ];
+            let truth = d.closest(p, f32::INFINITY).unwrap();
+            match d.closest_in_grid(p).unwrap() {
+                NearAnswer::Closest(c) => {
+                    seen[0] += 1;
+                    assert!(truth.signed_distance.abs() < margin * 1.0001, "{truth:?}");
+                    assert!((c.signed_distance - truth.signed_distance).abs() <= 1e-6, "{c:?} vs {truth:?}");
+                    for k in 0..3 {
+                        assert!((c.normal[k] - truth.normal[k]).abs() <= 1e-4, "{c:?} vs {truth:?}");
+                    }
+                }
+                NearAnswer::Clear => {
+                    seen[1] += 1;
+                    assert!(truth.signed_distance.abs() >= margin * 0.9999, "clear but {truth:?}");
+                }
+                NearAnswer::Outside => {
+                    seen[2] += 1;
+                    assert!(truth.signed_distance >= margin * 0.9999, "outside but {truth:?}");
+                }
+                NearAnswer::Inside => {
+                    seen[3] += 1;
+                    assert!(truth.signed_distance <= -margin * 0.9999, "inside but {truth:?}");
+                }
+            }
+        }
+        seen
+    }
+
+    #[test]
+    fn grid_answers_are_the_bvh_answers_or_true_bounds() {
+        let (v, t) = two_spheres();
+        let mut d = BodyDistance::new(&v, &t);
+        for (margin, cell) in [(0.01f32, 0.02f32), (0.004, 0.01), (0.03, 0.01)] {
+            d.build_near_grid(margin, cell);
+            let seen = check_against_the_bvh(&d, margin, 11, 20000);
+            assert!(seen.iter().all(|&s| s > 100), "margin {margin} cell {cell}: {seen:?}");
+        }
+        // Points right at the surface, where the closest answer is the one that matters.
+        d.build_near_grid(0.005, 0.01);
+        let mut rng = Rng(5);
+        for _ in 0..5000 {
+            let i = (rng.uniform() * v.len() as f64) as usize % v.len();
+            let p = v[i].map(|x| x + (rng.uniform() as f32 - 0.5) * 0.006);
+            let truth = d.closest(p, f32::INFINITY).unwrap();
+            if let Some(NearAnswer::Closest(c)) = d.closest_in_grid(p) {
+                assert!((c.signed_distance - truth.signed_distance).abs() <= 1e-6);
+            } else {
+                assert!(truth.signed_distance.abs() >= 0.005 * 0.9999);
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_follows_the_pose_and_flat_triangles_are_listed() {
+        let (v, mut t) = icosphere(0.5, 3);
+        // A zero-area sliver (a repeated vertex): it has no plane, so it goes by its box.
+        t.push([t[0][0], t[0][0], t[0][1]]);
+        let mut d = BodyDistance::new(&v, &t);
+        d.build_near_grid(0.02, 0.03);
+        let moved: Vec<[f32; 3]> = v.iter().map(|p| [p[0] * 1.3 + 0.1, p[1], p[2]]).collect();
+        d.update_vertices(&moved);
+        assert_eq!(d.near_grid().unwrap().margin(), 0.02);
+        let seen = check_against_the_bvh(&d, 0.02, 3, 20000);
+        assert!(seen[0] > 100 && seen[2] > 100 && seen[3] > 100, "{seen:?}");
+    }
+}
