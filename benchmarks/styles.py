@@ -2,9 +2,10 @@
 sagged, matted), per stage, at dry, mid and wet frames, with the exact pushout (against the
 deformed body mesh) and the paper's KDSM pushout (the body's distance at the KDSM vertices),
 the latter's penetration of the exact body measured on every 7th particle; plus the one-off
-cost of making and binding the styles.
+cost of making and binding the styles. Every stage writes into buffers kept from frame to
+frame (`out=`), as `kdsm run` does; `--fresh` allocates new outputs every frame instead.
 
-    python benchmarks/styles.py [--scale 1.0] [--frames 0,36,71]
+    python benchmarks/styles.py [--scale 1.0] [--frames 0,36,71] [--fresh]
 """
 from __future__ import annotations
 
@@ -26,6 +27,7 @@ def main() -> None:
     ap.add_argument("--scale", type=float, default=1.0)
     ap.add_argument("--frames", default="0,36,71")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--fresh", action="store_true", help="new output arrays every frame (no out= buffers)")
     a = ap.parse_args()
     frames = [int(f) for f in a.frames.split(",")]
     t0 = time.perf_counter()
@@ -44,18 +46,24 @@ def main() -> None:
                             "total", "total_kdsm_pushout")}
     reports = []
     sample = np.arange(0, groom.particle_count, 7)
+    p = groom.particle_count
+    buf = None if a.fresh else {
+        "wetness": np.zeros(p, np.float32), "hair": np.zeros((p, 3), np.float32), "hair_k": np.zeros((p, 3), np.float32),
+        "primvars": {"colour": np.zeros((p, 3), np.float32), **{k: np.zeros(p, np.float32) for k in ("specular", "roughness", "widths")}}}
+    get = (lambda k: None) if buf is None else buf.get
     for f in frames:
         t = {}
         s = time.perf_counter(); bv = kdsm.skin_body(body, f); t["skin_body"] = time.perf_counter() - s
         s = time.perf_counter(); sk = kdsm.skin_kdsm(km, body, f); t["skin_kdsm"] = time.perf_counter() - s
-        s = time.perf_counter(); w = run.wetness(groom, f); t["wetness"] = time.perf_counter() - s
+        s = time.perf_counter(); w = run.wetness(groom, f, out=get("wetness")); t["wetness"] = time.perf_counter() - s
         s = time.perf_counter()
-        hair, rep = run.styles.blend(sk.vertices, km, groom, w, bv, body, thickness=th)
+        hair, rep = run.styles.blend(sk.vertices, km, groom, w, bv, body, thickness=th, out=get("hair"))
         t["blend"] = time.perf_counter() - s
         s = time.perf_counter()
-        hair_k, rep_k = run.styles.blend(sk.vertices, km, groom, w, bv, body, thickness=th, kdsm_phi=phi)
+        hair_k, rep_k = run.styles.blend(sk.vertices, km, groom, w, bv, body, thickness=th, kdsm_phi=phi,
+                                         out=get("hair_k"))
         t["blend_kdsm_pushout"] = time.perf_counter() - s
-        s = time.perf_counter(); run.styles.attributes(w, groom); t["attributes"] = time.perf_counter() - s
+        s = time.perf_counter(); run.styles.attributes(w, groom, out=get("primvars")); t["attributes"] = time.perf_counter() - s
         common = t["skin_body"] + t["skin_kdsm"] + t["wetness"] + t["attributes"]
         t["total"] = common + t["blend"]
         t["total_kdsm_pushout"] = common + t["blend_kdsm_pushout"]
@@ -65,7 +73,7 @@ def main() -> None:
             rows[k].append(v)
         reports.append({"frame": f, "mean_wetness": float(w.mean()), **rep})
     out = {
-        "scene": "bear-blendshape", "scale": a.scale, "particles": groom.particle_count, "strands": groom.strand_count,
+        "scene": "bear-blendshape", "scale": a.scale, "buffers": not a.fresh, "particles": groom.particle_count, "strands": groom.strand_count,
         "styles": run.styles.names(), "cores": os.cpu_count(),
         "setup_s": {"scene": t_scene, "build_kdsm": t_build, "make_and_bind_styles": t_styles},
         "per_frame_s": {k: statistics.median(v) for k, v in rows.items()},
@@ -75,7 +83,8 @@ def main() -> None:
         print(json.dumps(out, indent=2))
         return
     print(f"bear-blendshape --scale {a.scale}: {groom.particle_count:,} particles, {groom.strand_count:,} strands, "
-          f"styles {', '.join(run.styles.names())}, {os.cpu_count()} cores")
+          f"styles {', '.join(run.styles.names())}, {os.cpu_count()} cores, "
+          f"{'new outputs every frame' if a.fresh else 'outputs into per-frame buffers'}")
     print(f"  setup: scene {t_scene:.1f} s, KDSM {t_build:.1f} s, make + bind styles {t_styles:.1f} s")
     print("  seconds per frame (median over frames " + a.frames + "):")
     for k, v in out["per_frame_s"].items():

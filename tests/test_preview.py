@@ -262,7 +262,8 @@ def test_blendshape_run_previews_with_its_primvars(mohawk, tmp_path, monkeypatch
     real = preview.render_frame
 
     def spy(*args, **kwargs):
-        seen.append(kwargs)
+        # Copies: a run writes each frame's primvars into the previous frame's arrays.
+        seen.append({k: np.array(v) if isinstance(v, np.ndarray) else v for k, v in kwargs.items()})
         return real(*args, **kwargs)
 
     monkeypatch.setattr(preview, "render_frame", spy)

@@ -57,6 +57,41 @@ def test_blend_restores_the_blended_rest_lengths_and_pushes_out(setup):
     assert d.min() > 0.9 * th
 
 
+def test_outputs_written_into_given_buffers_equal_fresh_ones(setup):
+    # A frame's hair, wetness and primvars written into the previous frame's arrays (what
+    # `kdsm run` does) are the fresh arrays' values, in the very objects passed in.
+    body, groom, km, emb, th, ss, _ = setup
+    run = styles.StyleRun(ss, styles.WaterLine([0.0, 2.0], [-0.1, 0.6], band=0.1),
+                          np.full(groom.particle_count, 2.0, np.float32), body.fps)
+    p = groom.particle_count
+    buf = {"w": np.full(p, np.nan, np.float32), "h": np.full((p, 3), np.nan, np.float32),
+           "a": {"colour": np.full((p, 3), np.nan, np.float32),
+                 **{k: np.full(p, np.nan, np.float32) for k in ("specular", "roughness", "widths")}}}
+    for f in (30, 31):
+        bv, kv = _frame(body, km, f)
+        w = run.wetness(groom, f)
+        assert 0.05 < w.mean() < 0.95
+        wb = run.wetness(groom, f, out=buf["w"])
+        assert wb is buf["w"]
+        np.testing.assert_array_equal(wb, w)
+        hair, rep = ss.blend(kv, km, groom, w, bv, body, thickness=th)
+        hb, repb = ss.blend(kv, km, groom, w, bv, body, thickness=th, out=buf["h"])
+        assert hb is buf["h"] and rep == repb
+        np.testing.assert_array_equal(hb, hair)
+        a = ss.attributes(w, groom)
+        ab = ss.attributes(w, groom, out=buf["a"])
+        for k in a:
+            assert ab[k] is buf["a"][k]
+            np.testing.assert_array_equal(ab[k], a[k])
+    bv, kv = _frame(body, km, 30)
+    with pytest.raises(ValueError, match=r"out: expected a C-contiguous \(%d,3\) array" % p):
+        ss.blend(kv, km, groom, w, bv, body, thickness=th, out=np.zeros((p - 1, 3), np.float32))
+    with pytest.raises(ValueError, match="out: expected a C-contiguous"):
+        run.wetness(groom, 30, out=np.zeros((2 * p,), np.float32)[::2])
+    with pytest.raises(TypeError):
+        run.wetness(groom, 30, out=np.zeros(p, np.float64))
+
+
 def test_rest_pose_reconstruction_returns_each_style_groom(setup):
     body, groom, km, emb, th, ss, grooms = setup
     for name in ("sagged", "matted"):

@@ -235,6 +235,11 @@ pub fn check_count(name: &str, got: usize, want: usize, what: &str) -> PyResult<
 /// The first entry of `items` not below `bound`, as (position, value). Shared by both index
 /// checks so that they agree on what is in range.
 fn first_out_of_range(items: &[u32], bound: usize) -> Option<(usize, u32)> {
+    // A maximum vectorizes where a search does not (these run on every frame's style
+    // embeddings: tens of millions of indices); search only when something is out of range.
+    if items.iter().copied().max().is_none_or(|m| (m as usize) < bound) {
+        return None;
+    }
     items.iter().enumerate().find(|(_, &x)| x as usize >= bound).map(|(at, &x)| (at, x))
 }
 

@@ -324,8 +324,7 @@ pub(crate) fn root_triangle_arg<'a>(
 /// Runs `f` with the frame's pushout: by the KDSM-carried distance when `kdsm` (deformed
 /// vertices #V by 3, tets #T by 4, reference φ #V) has a φ, else against the deformed body
 /// mesh (`bv` #N by 3, `bt` #M by 3; None when it has no triangles; `root_triangles` #S the
-/// strands' root triangles, first-query hints) with its distance bounds sized for
-/// `particles` particles.
+/// strands' root triangles, first-query hints), with its near grid.
 pub(crate) fn with_pushout_body<R>(
     bv: &[[f32; 3]],
     bt: &[[u32; 3]],

@@ -21,8 +21,9 @@ impl ExactBody {
         // The margin must cover the thickness; a zero thickness still gets a small one, so
         // that particles clear of the skin skip the BVH.
         let margin = thickness.max(1e-3 * extent);
-        let cell = std::env::var("KDSM_CELL").ok().and_then(|s| s.parse::<f32>().ok()).unwrap_or(2.0) * margin;
-        distance.build_near_grid(margin, cell);
+        // Cells of twice the margin, or as fine as 254 per axis allows (9 mm on the bear):
+        // finer cells list fewer triangles each, at the cost of a bigger grid to rebuild.
+        distance.build_near_grid(margin, 2.0 * margin);
         ExactBody { distance }
     }
 

@@ -222,6 +222,7 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
     let mut prev_upper = 0.0f32;
     // The last closest triangle along this strand (first the root's): the next particle's is usually nearby.
     let mut hint = root_hint;
+    let mut max_length_error = report.max_length_error as f32;
     for i in a + 1..b {
         let k = i - a;
         let prev = out[k - 1];
@@ -262,7 +263,7 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                     known = Some(chained);
                     break;
                 }
-                let s = match distance.closest_in_grid(y) {
+                let s = match distance.closest_in_grid(y, hint) {
                     // No triangle within the margin (≥ the thickness): far enough out, when
                     // the side is known or follows from the chained bound.
                     Some(NearAnswer::Outside) => {
@@ -316,12 +317,17 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
         }
         let d = sub(y, prev);
         if l > 0.0 {
-            let len = ((d[0] as f64).powi(2) + (d[1] as f64).powi(2) + (d[2] as f64).powi(2)).sqrt();
-            report.max_length_error = report.max_length_error.max((len - l as f64).abs() / l as f64);
+            // In f32 (the difference of two nearby f32 positions is exact, so this is the
+            // stored segment's length to ~1e-7), dividing only when the maximum grows.
+            let dev = (norm(d) - l).abs();
+            if dev > max_length_error * l {
+                max_length_error = dev / l;
+            }
             last_dir = d;
         }
         out[k] = y;
     }
+    report.max_length_error = report.max_length_error.max(max_length_error as f64);
 }
 
 #[cfg(test)]

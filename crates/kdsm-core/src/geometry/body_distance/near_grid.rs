@@ -23,7 +23,10 @@ const INSIDE: u8 = 2;
 pub struct NearGrid {
     origin: [f32; 3],
     cell: f32,
+    inv_cell: f32,
     dims: [usize; 3],
+    /// Per slot: its triangle's box (lowest corner, highest corner), for the cheap reject.
+    boxes: Vec<[f32; 6]>,
     /// Distance within which every triangle is listed, m.
     margin: f32,
     /// CSR offsets into `entries` per cell (x fastest), #cells + 1.
@@ -164,7 +167,15 @@ impl NearGrid {
                 }
             }
         }
-        NearGrid { origin, cell, dims, margin, offsets, entries, side }
+        let boxes = body
+            .slot_positions
+            .par_iter()
+            .map(|t| {
+                let (a, b) = triangle_box(t);
+                [a[0], a[1], a[2], b[0], b[1], b[2]]
+            })
+            .collect();
+        NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, margin, offsets, entries, side }
     }
 
     /// Distance within which every triangle is listed, m.
@@ -188,7 +199,7 @@ impl NearGrid {
     fn cell_of(&self, p: [f32; 3]) -> Option<usize> {
         let mut idx = [0usize; 3];
         for k in 0..3 {
-            let u = (p[k] - self.origin[k]) / self.cell;
+            let u = (p[k] - self.origin[k]) * self.inv_cell;
             if !(u >= 0.0 && u < self.dims[k] as f32) {
                 return None;
             }
@@ -211,8 +222,10 @@ impl BodyDistance {
         self.near.as_ref()
     }
 
-    /// What the near grid tells of `p`; None when no grid is built.
-    pub fn closest_in_grid(&self, p: [f32; 3]) -> Option<NearAnswer> {
+    /// What the near grid tells of `p`; None when no grid is built. `hint`: a triangle likely
+    /// to be the closest (e.g. a nearby point's), tried first so that the list is mostly
+    /// rejected by box.
+    pub fn closest_in_grid(&self, p: [f32; 3], hint: Option<u32>) -> Option<NearAnswer> {
         let grid = self.near.as_ref()?;
         let Some(c) = grid.cell_of(p) else { return Some(NearAnswer::Outside) };
         match grid.side[c] {
@@ -221,22 +234,29 @@ impl BodyDistance {
             _ => {}
         }
         let pv = Vec3::from_array(p);
-        // Only triangles nearer than the margin matter: anything unlisted is farther.
+        // Only triangles nearer than the margin matter: anything unlisted is farther. A hint
+        // nearer than that bounds the closest from the start (and is then exact itself when
+        // nothing listed beats it: the closest is within the margin, so it is listed or the hint).
         let mut best_d2 = grid.margin * grid.margin;
         let mut best: Option<u32> = None;
+        if let Some(&slot) = hint.and_then(|t| self.triangle_slot.get(t as usize)) {
+            let d2 = slot_distance2(pv, &self.slot_positions[slot as usize]);
+            if d2 < best_d2 {
+                best_d2 = d2;
+                best = Some(slot);
+            }
+        }
         for &slot in &grid.entries[grid.offsets[c] as usize..grid.offsets[c + 1] as usize] {
-            let t = &self.slot_positions[slot as usize];
+            let b = &grid.boxes[slot as usize];
             let mut box_d2 = 0f32;
             for k in 0..3 {
-                let lo = t[0][k].min(t[1][k]).min(t[2][k]);
-                let hi = t[0][k].max(t[1][k]).max(t[2][k]);
-                let d = (lo - p[k]).max(p[k] - hi).max(0.0);
+                let d = (b[k] - p[k]).max(p[k] - b[k + 3]).max(0.0);
                 box_d2 += d * d;
             }
-            if box_d2 >= best_d2 {
+            if box_d2 >= best_d2 || Some(slot) == best {
                 continue;
             }
-            let d2 = slot_distance2(pv, t);
+            let d2 = slot_distance2(pv, &self.slot_positions[slot as usize]);
             if d2 < best_d2 {
                 best_d2 = d2;
                 best = Some(slot);
@@ -267,14 +287,20 @@ mod tests {
     fn check_against_the_bvh(d: &BodyDistance, margin: f32, seed: u64, count: usize) -> [usize; 4] {
         let mut rng = Rng(seed);
         let mut seen = [0usize; 4];
-        for _ in 0..count {
+        for i in 0..count {
             let p = [
                 (rng.uniform() * 1.5 - 0.45) as f32,
                 (rng.uniform() * 0.9 - 0.45) as f32,
                 (rng.uniform() * 0.9 - 0.45) as f32,
             ];
             let truth = d.closest(p, f32::INFINITY).unwrap();
-            match d.closest_in_grid(p).unwrap() {
+            // No hint, the right one, or any triangle at all: the answer must not change.
+            let hint = match i % 3 {
+                0 => None,
+                1 => Some(truth.triangle),
+                _ => Some((i * 31 % d.triangles.len()) as u32),
+            };
+            match d.closest_in_grid(p, hint).unwrap() {
                 NearAnswer::Closest(c) => {
                     seen[0] += 1;
                     assert!(truth.signed_distance.abs() < margin * 1.0001, "{truth:?}");
@@ -316,7 +342,7 @@ mod tests {
             let i = (rng.uniform() * v.len() as f64) as usize % v.len();
             let p = v[i].map(|x| x + (rng.uniform() as f32 - 0.5) * 0.006);
             let truth = d.closest(p, f32::INFINITY).unwrap();
-            if let Some(NearAnswer::Closest(c)) = d.closest_in_grid(p) {
+            if let Some(NearAnswer::Closest(c)) = d.closest_in_grid(p, Some(i as u32 % t.len() as u32)) {
                 assert!((c.signed_distance - truth.signed_distance).abs() <= 1e-6);
             } else {
                 assert!(truth.signed_distance.abs() >= 0.005 * 0.9999);
