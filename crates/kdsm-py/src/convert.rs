@@ -286,17 +286,7 @@ pub fn out_rows<'py, T: Element, const K: usize>(
     n: usize,
     name: &str,
 ) -> PyResult<OutArray<'py, T, numpy::Ix2>> {
-    match given {
-        None => Ok(OutArray::New(PyArray2::zeros(py, [n, K], false))),
-        Some(a) => {
-            if a.shape() != [n, K] || !a.is_c_contiguous() {
-                return Err(PyValueError::new_err(format!(
-                    "{name}: expected a C-contiguous ({n},{K}) array to write into, got {}{}",
-                    shape_text(a.shape()), if a.is_c_contiguous() { "" } else { " (not contiguous)" })));
-            }
-            Ok(OutArray::Given(a))
-        }
-    }
+    given.map_or_else(|| Ok(OutArray::New(PyArray2::zeros(py, [n, K], false))), |a| checked_out(a, &[n, K], name))
 }
 
 /// The (n,) output `name`, as `out_rows`.
@@ -306,16 +296,20 @@ pub fn out_flat<'py, T: Element>(
     n: usize,
     name: &str,
 ) -> PyResult<OutArray<'py, T, numpy::Ix1>> {
-    match given {
-        None => Ok(OutArray::New(PyArray1::zeros(py, n, false))),
-        Some(a) => {
-            if a.shape() != [n] || !a.is_c_contiguous() {
-                return Err(PyValueError::new_err(format!(
-                    "{name}: expected a C-contiguous ({n},) array to write into, got {}", shape_text(a.shape()))));
-            }
-            Ok(OutArray::Given(a))
-        }
+    given.map_or_else(|| Ok(OutArray::New(PyArray1::zeros(py, n, false))), |a| checked_out(a, &[n], name))
+}
+
+fn checked_out<'py, T: Element, D: Dimension>(
+    a: PyReadwriteArray<'py, T, D>,
+    shape: &[usize],
+    name: &str,
+) -> PyResult<OutArray<'py, T, D>> {
+    if a.shape() != shape || !a.is_c_contiguous() {
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected a C-contiguous {} array to write into, got {}{}",
+            shape_text(shape), shape_text(a.shape()), if a.is_c_contiguous() { "" } else { " (not contiguous)" })));
     }
+    Ok(OutArray::Given(a))
 }
 
 impl<'py, T: Element, D: Dimension> OutArray<'py, T, D> {

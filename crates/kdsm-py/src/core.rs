@@ -234,7 +234,7 @@ fn kinematic_step<'py>(
     let report = py.detach(|| {
         let strands = kinematic::EmbeddedStrands { strand_offsets: off, rest_lengths: rl, tet: e, bary: b };
         let params = kinematic::KinematicParams { thickness, pushout_iterations };
-        with_pushout_body(bv, bt, rt, (v, t, phi), thickness, |body| {
+        with_pushout_body(bv, bt, rt, (v, t, phi), thickness, p, |body| {
             kinematic::kinematic_step(v, t, &strands, r, body, &params, o)
         })
     });
@@ -324,13 +324,14 @@ pub(crate) fn root_triangle_arg<'a>(
 /// Runs `f` with the frame's pushout: by the KDSM-carried distance when `kdsm` (deformed
 /// vertices #V by 3, tets #T by 4, reference φ #V) has a φ, else against the deformed body
 /// mesh (`bv` #N by 3, `bt` #M by 3; None when it has no triangles; `root_triangles` #S the
-/// strands' root triangles, first-query hints), with its near grid.
+/// strands' root triangles, first-query hints), with its near grid sized for `particles`.
 pub(crate) fn with_pushout_body<R>(
     bv: &[[f32; 3]],
     bt: &[[u32; 3]],
     root_triangles: Option<&[u32]>,
     kdsm: (&[[f32; 3]], &[[u32; 4]], Option<&[f32]>),
     thickness: f32,
+    particles: usize,
     f: impl FnOnce(Option<kinematic::Pushout>) -> R,
 ) -> R {
     if let (v, t, Some(phi)) = kdsm {
@@ -340,7 +341,7 @@ pub(crate) fn with_pushout_body<R>(
     if bt.is_empty() {
         return f(None);
     }
-    let body = ExactBody::new(bv, bt, thickness);
+    let body = ExactBody::new(bv, bt, thickness, particles);
     f(Some(body.pushout(root_triangles)))
 }
 

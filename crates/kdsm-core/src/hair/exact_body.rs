@@ -12,18 +12,23 @@ pub struct ExactBody {
 }
 
 impl ExactBody {
-    /// The body `vertices` #N by 3 (m) and `triangles` #M by 3 of one frame, for hair that
-    /// keeps `thickness` m off it.
-    pub fn new(vertices: &[[f32; 3]], triangles: &[[u32; 3]], thickness: f32) -> ExactBody {
+    /// The body `vertices` #N by 3 (m) and `triangles` #M by 3 of one frame, for hair of
+    /// `particles` particles that keeps `thickness` m off it.
+    pub fn new(vertices: &[[f32; 3]], triangles: &[[u32; 3]], thickness: f32, particles: usize) -> ExactBody {
         let mut distance = BodyDistance::new(vertices, triangles);
         let (lo, hi) = crate::geometry::bounds(vertices);
-        let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0f32, f32::max);
+        let size: [f32; 3] = std::array::from_fn(|k| hi[k] - lo[k]);
+        let extent = size.iter().copied().fold(0f32, f32::max);
         // The margin must cover the thickness; a zero thickness still gets a small one, so
         // that particles clear of the skin skip the BVH.
         let margin = thickness.max(1e-3 * extent);
-        // Cells of twice the margin, or as fine as 254 per axis allows (9 mm on the bear):
-        // finer cells list fewer triangles each, at the cost of a bigger grid to rebuild.
-        distance.build_near_grid(margin, 2.0 * margin);
+        // Cells of twice the margin where the grid stays within a cell budget that grows with
+        // the hair (a quarter cell per particle, 4096 to 4M cells: rebuilding the grid costs
+        // about as much per cell as answering a particle); finer cells list fewer triangles.
+        let budget = (particles as f64 / 4.0).clamp(4096.0, 4.0e6);
+        let volume: f64 = size.iter().map(|&s| (s + 2.0 * margin) as f64).product();
+        let cell = (2.0 * margin).max((volume / budget).cbrt() as f32);
+        distance.build_near_grid(margin, cell);
         ExactBody { distance }
     }
 

@@ -372,7 +372,7 @@ mod tests {
         }
         let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
         let (sv, st) = crate::geometry::sdf::sphere_mesh(1.0, 4);
-        let sphere = ExactBody::new(&sv, &st, 0.01);
+        let sphere = ExactBody::new(&sv, &st, 0.01, pts.len());
         let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
         let mut out = vec![[0.0; 3]; pts.len()];
         let params = KinematicParams { thickness: 0.01, pushout_iterations: 8 };
@@ -441,7 +441,7 @@ mod tests {
             let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
             let params = KinematicParams { thickness, pushout_iterations: 8 };
             let mut out = vec![[0.0; 3]; pts.len()];
-            let exact = ExactBody::new(&sv, &st, thickness);
+            let exact = ExactBody::new(&sv, &st, thickness, pts.len());
             let body = &exact.distance;
             let a = kinematic_step(&v, &t, &strands, &roots, Some(exact.pushout(None)), &params, &mut out);
             // f32 positions near 1 m: a few ulps of a 4 mm segment.
