@@ -25,8 +25,13 @@ pub struct NearGrid {
     cell: f32,
     inv_cell: f32,
     dims: [usize; 3],
-    /// Per slot: its triangle's box (lowest corner, highest corner), for the cheap reject.
+    /// Per slot: its triangle's box (lowest corner, highest corner) and plane (unit normal,
+    /// offset; zero for a zero-area triangle), the two cheap lower bounds tried before the
+    /// exact distance.
     boxes: Vec<[f32; 6]>,
+    planes: Vec<[f32; 4]>,
+    /// Rounding allowance of the plane bound, m.
+    plane_slack: f32,
     /// Distance within which every triangle is listed, m.
     margin: f32,
     /// CSR offsets into `entries` per cell (x fastest), #cells + 1.
@@ -175,7 +180,25 @@ impl NearGrid {
                 [a[0], a[1], a[2], b[0], b[1], b[2]]
             })
             .collect();
-        NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, margin, offsets, entries, side }
+        let planes = body
+            .slot_positions
+            .par_iter()
+            .map(|t| {
+                let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
+                let n = (p1 - p0).cross(p2 - p0);
+                let len = n.length();
+                // A sliver's normal is noise: no plane bound for it.
+                let scale2 = (p1 - p0).length_squared().max((p2 - p0).length_squared()).max((p2 - p1).length_squared());
+                if !(len * len > 1e-8 * scale2 * scale2) {
+                    return [0.0; 4];
+                }
+                let n = n / len;
+                [n.x, n.y, n.z, n.dot((p0 + p1 + p2) / 3.0)]
+            })
+            .collect();
+        let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
+        let plane_slack = 8.0 * f32::EPSILON * reach;
+        NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, planes, plane_slack, margin, offsets, entries, side }
     }
 
     /// Distance within which every triangle is listed, m.
@@ -254,6 +277,13 @@ impl BodyDistance {
                 box_d2 += d * d;
             }
             if box_d2 >= best_d2 || Some(slot) == best {
+                continue;
+            }
+            // The distance to the plane bounds the distance to the triangle, less the f32
+            // rounding of the dot product and the offset (a few ulps of the coordinates).
+            let q = &grid.planes[slot as usize];
+            let h = (q[0] * p[0] + q[1] * p[1] + q[2] * p[2] - q[3]).abs() - grid.plane_slack;
+            if h > 0.0 && h * h >= best_d2 {
                 continue;
             }
             let d2 = slot_distance2(pv, &self.slot_positions[slot as usize]);
