@@ -187,6 +187,14 @@ fn slot_distance2(p: Vec3, t: &[[f32; 3]; 3]) -> f32 {
     if !(n2 > 1e-12 * scale2 * scale2) {
         return segment_distance2(p, a, b).min(segment_distance2(p, b, c)).min(segment_distance2(p, c, a));
     }
+    regular_distance2(p, a, b, c)
+}
+
+/// `slot_distance2` of a triangle known not to be degenerate (past its zero-area test).
+#[inline]
+fn regular_distance2(p: Vec3, a: Vec3, b: Vec3, c: Vec3) -> f32 {
+    let ab = b - a;
+    let ac = c - a;
     let ap = p - a;
     let d1 = ab.dot(ap);
     let d2 = ac.dot(ap);

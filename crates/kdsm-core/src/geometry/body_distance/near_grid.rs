@@ -12,7 +12,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::{slot_distance2, triangle_box, BodyDistance, ClosestPoint};
+use super::{regular_distance2, slot_distance2, triangle_box, BodyDistance, ClosestPoint};
 
 /// A cell beyond the margin of every triangle, by side.
 const OUTSIDE: u8 = 1;
@@ -286,7 +286,13 @@ impl BodyDistance {
             if h > 0.0 && h * h >= best_d2 {
                 continue;
             }
-            let d2 = slot_distance2(pv, &self.slot_positions[slot as usize]);
+            // A triangle with a plane passed the zero-area test that `slot_distance2` makes.
+            let t = &self.slot_positions[slot as usize];
+            let d2 = if q[..3] == [0.0; 3] {
+                slot_distance2(pv, t)
+            } else {
+                regular_distance2(pv, Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]))
+            };
             if d2 < best_d2 {
                 best_d2 = d2;
                 best = Some(slot);
