@@ -212,6 +212,8 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
         return;
     }
     out[0] = root;
+    // Carried in registers rather than read back from `out`.
+    let mut prev = root;
     let mut last_dir = [0.0f32, 1.0, 0.0];
     // A lower bound of the previous particle's signed distance: particle i is within l_i of
     // it, so its distance is at least this minus l_i (the root sits on the skin).
@@ -225,7 +227,6 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
     let mut max_length_error = report.max_length_error as f32;
     for i in a + 1..b {
         let k = i - a;
-        let prev = out[k - 1];
         let (x, l, tet) = target(i);
         let mut y = on_sphere(prev, sub(x, prev), l, last_dir);
         let goal = params.thickness.min(0.9999 * (prev_upper + l));
@@ -318,14 +319,17 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
         let d = sub(y, prev);
         if l > 0.0 {
             // In f32 (the difference of two nearby f32 positions is exact, so this is the
-            // stored segment's length to ~1e-7), dividing only when the maximum grows.
-            let dev = (norm(d) - l).abs();
-            if dev > max_length_error * l {
-                max_length_error = dev / l;
+            // stored segment's length to ~1e-7): squared lengths against the band the maximum
+            // so far allows, a square root and a division only when it grows.
+            let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+            let (lo, hi) = (l * (1.0 - max_length_error), l * (1.0 + max_length_error));
+            if len2 < lo * lo || len2 > hi * hi {
+                max_length_error = max_length_error.max((len2.sqrt() - l).abs() / l);
             }
             last_dir = d;
         }
         out[k] = y;
+        prev = y;
     }
     report.max_length_error = report.max_length_error.max(max_length_error as f64);
 }
