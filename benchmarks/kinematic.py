@@ -1,6 +1,7 @@
 """Kinematic pipeline benchmark: seconds per frame per stage for mohawk and bear at scales
 0.1 and 1.0, and the kinematic step's ratio to a plain memory copy of the same particle
 arrays, measured in the same run (absolute seconds drift on a shared machine; ratios hold).
+The step writes into a buffer kept from frame to frame (`out=`), as `kdsm run` does.
 
     python benchmarks/kinematic.py [--scenes mohawk:0.1,mohawk:1,bear:0.1,bear:1] [--frames 3]
 """
@@ -53,12 +54,14 @@ def bench(name: str, scale: float, frames: list[int]) -> dict:
     thickness = 1e-3 * body.size()
     rows = {"skin_body": [], "skin_kdsm": [], "reconstruct": [], "kinematic": [], "copy": []}
     report = None
+    out = np.zeros((groom.particle_count, 3), np.float32)
     for f in frames:
         t = time.perf_counter(); bv = kdsm.skin_body(body, f); rows["skin_body"].append(time.perf_counter() - t)
         t = time.perf_counter(); sk = kdsm.skin_kdsm(km, body, f); rows["skin_kdsm"].append(time.perf_counter() - t)
         t = time.perf_counter(); kdsm.reconstruct(sk.vertices, km, emb); rows["reconstruct"].append(time.perf_counter() - t)
         t = time.perf_counter()
-        hair, report = kdsm.kinematic_step(sk.vertices, km, emb, groom, bv, body, thickness=thickness, rest_lengths=rest)
+        hair, report = kdsm.kinematic_step(sk.vertices, km, emb, groom, bv, body, thickness=thickness, rest_lengths=rest,
+                                           out=out)
         rows["kinematic"].append(time.perf_counter() - t)
         rows["copy"].append(memory_copy_time(emb, rest, hair, 3))
     med = {k: statistics.median(v) for k, v in rows.items()}
