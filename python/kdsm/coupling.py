@@ -156,8 +156,11 @@ class _Look:
         self.pushout_iterations = style_run.pushout_iterations
         self.value = np.zeros(particles, np.float64)
 
-    def wetness(self, groom, frame: int) -> np.ndarray:
-        return self.value.astype(np.float32)
+    def wetness(self, groom, frame: int, out: np.ndarray | None = None) -> np.ndarray:
+        if out is None:
+            return self.value.astype(np.float32)
+        np.copyto(out, self.value, casting="same_kind")
+        return out
 
 
 def _styles_cfg(spec) -> dict:

@@ -152,8 +152,7 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, de
 
         p = ctx.groom.particle_count
         with t.stage("wetness"):
-            wb = _buffer(buffers, "wetness", (p,))
-            wet = ctx.styles.wetness(ctx.groom, frame) if wb is None else ctx.styles.wetness(ctx.groom, frame, out=wb)
+            wet = ctx.styles.wetness(ctx.groom, frame, out=_buffer(buffers, "wetness", (p,)))
         with t.stage("styles"):
             hair, rep = ctx.styles.styles.blend(kdsm_vertices, ctx.kdsm, ctx.groom, wet, body_vertices, ctx.body,
                                                 thickness=ctx.thickness,

@@ -225,6 +225,11 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
     // The last closest triangle along this strand (first the root's): the next particle's is usually nearby.
     let mut hint = root_hint;
     let mut max_length_error = report.max_length_error as f32;
+    // Distance within which the exact body's near grid lists every triangle, m.
+    let margin = match body {
+        Some(Pushout::Exact(b)) => b.distance.near_grid().map_or(0.0, |g| g.margin()),
+        _ => 0.0,
+    };
     for i in a + 1..b {
         let k = i - a;
         let (x, l, tet) = target(i);
@@ -248,7 +253,6 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
         }
         if let Some(Pushout::Exact(body)) = body {
             let distance = body.distance;
-            let margin = distance.near_grid().map_or(0.0, |g| g.margin());
             // The signed distance at the final y when a query already told it (a lower bound
             // where the near grid only proved it far enough out).
             let mut known = None;

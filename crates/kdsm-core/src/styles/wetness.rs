@@ -123,6 +123,8 @@ impl Lag {
 /// curve's pieces up to `t` (their end values looked up once, not per particle).
 struct AtTime {
     t: f64,
+    /// The curve's scale (see the module doc).
+    scale: f64,
     t_start: f64,
     v0: f64,
     /// `C(t)`, for the no-lag case.
@@ -159,6 +161,7 @@ impl AtTime {
         let last = *curve.values.last().unwrap() as f64;
         AtTime {
             t,
+            scale,
             t_start: ts[0] as f64,
             v0,
             c_at_t: curve.at(t),
@@ -168,7 +171,8 @@ impl AtTime {
         }
     }
 
-    fn lagged(&self, scale: f64, level: f64, k: f64) -> f64 {
+    fn lagged(&self, level: f64, k: f64) -> f64 {
+        let scale = self.scale;
         let u = |c: f64| (scale * (c - level)).clamp(0.0, 1.0);
         let l = u(self.v0);
         if self.t <= self.t_start || !k.is_finite() {
@@ -212,7 +216,7 @@ impl AtTime {
 /// The lagged look ℓ at time `t` (s) of a particle with water `clamp(scale·(C − level), 0, 1)`
 /// and speed `k` (1/s; ∞: no lag, ≤ 0: the look never moves from its start).
 pub fn lagged(curve: &Curve, scale: f64, level: f64, k: f64, t: f64) -> f64 {
-    AtTime::new(curve, scale, t).lagged(scale, level, k)
+    AtTime::new(curve, scale, t).lagged(level, k)
 }
 
 /// [`lagged`] for every particle: `level` #P and `speed` #P (1/s); writes `out` #P ∈ [0, 1].
@@ -221,7 +225,7 @@ pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t
     assert_eq!(speed.len(), out.len(), "one speed per particle");
     let at = AtTime::new(curve, scale as f64, t);
     out.par_iter_mut().with_min_len(4096).zip(level.par_iter().zip(speed.par_iter())).for_each(|(o, (&lv, &k))| {
-        *o = at.lagged(scale as f64, lv as f64, k as f64).clamp(0.0, 1.0) as f32;
+        *o = at.lagged(lv as f64, k as f64).clamp(0.0, 1.0) as f32;
     });
 }
 

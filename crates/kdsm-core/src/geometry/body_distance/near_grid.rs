@@ -61,17 +61,34 @@ impl NearGrid {
     /// longest axis), triangles listed within `margin` m.
     pub(super) fn new(body: &BodyDistance, margin: f32, cell: f32) -> NearGrid {
         let margin = margin.max(0.0);
-        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for t in &body.slot_positions {
-            let (a, b) = triangle_box(t);
-            for k in 0..3 {
-                lo[k] = lo[k].min(a[k]);
-                hi[k] = hi[k].max(b[k]);
-            }
-        }
-        if body.slot_positions.is_empty() {
-            (lo, hi) = ([0.0; 3], [0.0; 3]);
-        }
+        // Per slot: the box and plane of its triangle, for the cells it goes into and for the
+        // queries' cheap rejects.
+        let boxes: Vec<[f32; 6]> = body
+            .slot_positions
+            .par_iter()
+            .map(|t| {
+                let (a, b) = triangle_box(t);
+                [a[0], a[1], a[2], b[0], b[1], b[2]]
+            })
+            .collect();
+        let planes: Vec<[f32; 4]> = body
+            .slot_positions
+            .par_iter()
+            .map(|t| {
+                let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
+                let n = (p1 - p0).cross(p2 - p0);
+                let len = n.length();
+                // A sliver's normal is noise: no plane bound for it.
+                let scale2 = (p1 - p0).length_squared().max((p2 - p0).length_squared()).max((p2 - p1).length_squared());
+                if !(len * len > 1e-8 * scale2 * scale2) {
+                    return [0.0; 4];
+                }
+                let n = n / len;
+                [n.x, n.y, n.z, n.dot((p0 + p1 + p2) / 3.0)]
+            })
+            .collect();
+        // The whole body's box is the BVH root's.
+        let (lo, hi) = body.nodes.first().map_or(([0.0; 3], [0.0; 3]), |n| (n.min, n.max));
         // One cell beyond the margin all round: every point off the grid is more than the
         // margin outside, and the border cells are empty and outside (the fill's seeds).
         let extent = (0..3).map(|k| hi[k] - lo[k] + 2.0 * margin).fold(0f32, f32::max);
@@ -87,24 +104,20 @@ impl NearGrid {
         let half_diagonal = half * 3f32.sqrt();
         // Per slot, the cells its margin box touches and whose centre is within reach of its
         // plane (a cell farther than the margin from the plane is farther from the triangle).
-        let cells_of = |t: &[[f32; 3]; 3], out: &mut Vec<u32>| {
-            let (a, b) = triangle_box(t);
-            let c0: [usize; 3] = std::array::from_fn(|k| to_cell(a[k] - grow, k));
-            let c1: [usize; 3] = std::array::from_fn(|k| to_cell(b[k] + grow, k));
-            let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
-            let nrm = (p1 - p0).cross(p2 - p0);
-            let len = nrm.length();
-            let plane = (len > 0.0).then(|| (nrm / len, (nrm / len).dot(p0)));
+        let cells_of = |b: &[f32; 6], q: &[f32; 4], out: &mut Vec<u32>| {
+            let c0: [usize; 3] = std::array::from_fn(|k| to_cell(b[k] - grow, k));
+            let c1: [usize; 3] = std::array::from_fn(|k| to_cell(b[k + 3] + grow, k));
+            let normal = Vec3::new(q[0], q[1], q[2]);
             for z in c0[2]..=c1[2] {
                 for y in c0[1]..=c1[1] {
                     for x in c0[0]..=c1[0] {
-                        if let Some((nv, off)) = plane {
+                        if normal != Vec3::ZERO {
                             let centre = Vec3::new(
                                 origin[0] + (x as f32 + 0.5) * cell,
                                 origin[1] + (y as f32 + 0.5) * cell,
                                 origin[2] + (z as f32 + 0.5) * cell,
                             );
-                            if (nv.dot(centre) - off).abs() > grow + half_diagonal * (1.0 + 1e-5) {
+                            if (normal.dot(centre) - q[3]).abs() > grow + half_diagonal * (1.0 + 1e-5) {
                                 continue;
                             }
                         }
@@ -113,13 +126,13 @@ impl NearGrid {
                 }
             }
         };
-        let per_slot: Vec<Vec<u32>> = body
-            .slot_positions
+        let per_slot: Vec<Vec<u32>> = boxes
             .par_iter()
+            .zip(planes.par_iter())
             .with_min_len(256)
-            .map(|t| {
+            .map(|(b, q)| {
                 let mut v = Vec::new();
-                cells_of(t, &mut v);
+                cells_of(b, q, &mut v);
                 v
             })
             .collect();
@@ -172,30 +185,6 @@ impl NearGrid {
                 }
             }
         }
-        let boxes = body
-            .slot_positions
-            .par_iter()
-            .map(|t| {
-                let (a, b) = triangle_box(t);
-                [a[0], a[1], a[2], b[0], b[1], b[2]]
-            })
-            .collect();
-        let planes = body
-            .slot_positions
-            .par_iter()
-            .map(|t| {
-                let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
-                let n = (p1 - p0).cross(p2 - p0);
-                let len = n.length();
-                // A sliver's normal is noise: no plane bound for it.
-                let scale2 = (p1 - p0).length_squared().max((p2 - p0).length_squared()).max((p2 - p1).length_squared());
-                if !(len * len > 1e-8 * scale2 * scale2) {
-                    return [0.0; 4];
-                }
-                let n = n / len;
-                [n.x, n.y, n.z, n.dot((p0 + p1 + p2) / 3.0)]
-            })
-            .collect();
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, planes, plane_slack, margin, offsets, entries, side }
@@ -209,12 +198,6 @@ impl NearGrid {
     /// Cell edge length, m.
     pub fn cell_size(&self) -> f32 {
         self.cell
-    }
-
-    /// Mean list length over the cells with a list.
-    pub fn mean_list_len(&self) -> f64 {
-        let listed = self.side.iter().filter(|&&s| s == 0).count();
-        self.entries.len() as f64 / listed.max(1) as f64
     }
 
     /// The cell holding `p`, None off the grid.
