@@ -9,7 +9,11 @@
 //! from the grid border marks the outside. Pushout only needs to know "at least the thickness
 //! out" or the exact closest point, so with `m` at least the thickness a particle costs a cell
 //! lookup and a few triangle tests, and building the grid costs no distance query at all.
-use glam::Vec3;
+//!
+//! A listed cell also keeps a bit per sub-cell (4×4×4 of them) saying whether any listed
+//! triangle may come within `m` of that sub-cell. Hair a few millimetres off the skin mostly
+//! lands in a sub-cell whose bit is clear, and is then answered without scanning the list.
+use glam::{Vec3, Vec4};
 use rayon::prelude::*;
 
 use super::{regular_distance2, slot_distance2, triangle_box, BodyDistance, ClosestPoint};
@@ -17,6 +21,10 @@ use super::{regular_distance2, slot_distance2, triangle_box, BodyDistance, Close
 /// A cell beyond the margin of every triangle, by side.
 const OUTSIDE: u8 = 1;
 const INSIDE: u8 = 2;
+
+/// Sub-cells per cell along each axis: `SUB`³ = 64 bits per listed cell.
+const SUB: usize = 4;
+const _: () = assert!(SUB == 4, "reached_sub_cells tests a row of 4 sub-cells at once");
 
 /// The near grid of one body pose (lists hold BVH leaf slots).
 #[derive(Clone, Debug)]
@@ -40,6 +48,9 @@ pub struct NearGrid {
     entries: Vec<u32>,
     /// Per cell with an empty list: `OUTSIDE` or `INSIDE`; 0 for listed cells.
     side: Vec<u8>,
+    /// Per cell: bit `x + SUB·(y + SUB·z)` set when a listed triangle may come within the
+    /// margin of that sub-cell (0 for a cell with an empty list).
+    reached: Vec<u64>,
 }
 
 /// What the near grid knows at a point.
@@ -54,6 +65,64 @@ pub enum NearAnswer {
     Outside,
     /// At least the margin inside the body.
     Inside,
+}
+
+/// Whether a triangle with plane `q` may come within the margin (grown by `grow`) of that
+/// cell: a cell farther than the margin from the plane is farther from the triangle. A
+/// zero-area triangle (no plane) always may.
+#[inline]
+fn plane_reaches(q: &[f32; 4], lo: [f32; 3], size: f32, grow: f32) -> bool {
+    if q[..3] == [0.0; 3] {
+        return true;
+    }
+    let centre = Vec3::from_array(lo) + Vec3::splat(0.5 * size);
+    (Vec3::new(q[0], q[1], q[2]).dot(centre) - q[3]).abs() <= grow + 0.5 * size * 3f32.sqrt() * (1.0 + 1e-5)
+}
+
+/// The sub-cells (of edge `sub` m, `SUB`³ of them from the corner `base`) that a triangle of
+/// `list` may come within the margin (grown by `grow`) of, as bits `x + SUB·(y + SUB·z)`:
+/// those its grown box touches whose centre is within reach of its plane.
+fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base: [f32; 3], sub: f32, grow: f32) -> u64 {
+    let inv_sub = 1.0 / sub;
+    // `as` truncates towards zero and saturates negatives to 0: the floor, clamped below.
+    let to_sub = |x: f32| ((x * inv_sub) as usize).min(SUB - 1);
+    let reach = grow + 0.5 * sub * 3f32.sqrt() * (1.0 + 1e-5);
+    let mut bits = 0u64;
+    for &slot in list {
+        let (b, q) = (&boxes[slot as usize], &planes[slot as usize]);
+        let s0: [usize; 3] = std::array::from_fn(|k| to_sub(b[k] - grow - base[k]));
+        let s1: [usize; 3] = std::array::from_fn(|k| to_sub(b[k + 3] + grow - base[k]));
+        // The plane's height at the centre of sub-cell s0, and its step per sub-cell.
+        let h0 = (0..3).map(|k| q[k] * (base[k] + (s0[k] as f32 + 0.5) * sub)).sum::<f32>() - q[3];
+        let step = [q[0] * sub, q[1] * sub, q[2] * sub];
+        // Per row along x, the sub-cells the box touches whose centre is within reach of the
+        // plane (all of them for a zero-area triangle, which has no plane).
+        let flat = q[..3] == [0.0; 3];
+        let in_box = ((1u64 << (s1[0] + 1)) - 1) & !((1u64 << s0[0]) - 1);
+        for z in s0[2]..=s1[2] {
+            for y in s0[1]..=s1[1] {
+                let h = h0 + (z - s0[2]) as f32 * step[2] + (y - s0[1]) as f32 * step[1] - s0[0] as f32 * step[0];
+                // The SUB = 4 centres of the row at once.
+                let row = (Vec4::splat(h) + Vec4::new(0.0, 1.0, 2.0, 3.0) * step[0]).abs().cmple(Vec4::splat(reach)).bitmask() as u64;
+                bits |= (if flat { in_box } else { row & in_box }) << (SUB * (y + SUB * z));
+            }
+        }
+    }
+    bits
+}
+
+/// The plane of triangle `t`: unit normal and offset, or zeros for a sliver (its normal is
+/// noise, so it gets no plane bound).
+fn triangle_plane(t: &[[f32; 3]; 3]) -> [f32; 4] {
+    let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
+    let n = (p1 - p0).cross(p2 - p0);
+    let len = n.length();
+    let scale2 = (p1 - p0).length_squared().max((p2 - p0).length_squared()).max((p2 - p1).length_squared());
+    if !(len * len > 1e-8 * scale2 * scale2) {
+        return [0.0; 4];
+    }
+    let n = n / len;
+    [n.x, n.y, n.z, n.dot((p0 + p1 + p2) / 3.0)]
 }
 
 impl NearGrid {
@@ -71,22 +140,7 @@ impl NearGrid {
                 [a[0], a[1], a[2], b[0], b[1], b[2]]
             })
             .collect();
-        let planes: Vec<[f32; 4]> = body
-            .slot_positions
-            .par_iter()
-            .map(|t| {
-                let (p0, p1, p2) = (Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]));
-                let n = (p1 - p0).cross(p2 - p0);
-                let len = n.length();
-                // A sliver's normal is noise: no plane bound for it.
-                let scale2 = (p1 - p0).length_squared().max((p2 - p0).length_squared()).max((p2 - p1).length_squared());
-                if !(len * len > 1e-8 * scale2 * scale2) {
-                    return [0.0; 4];
-                }
-                let n = n / len;
-                [n.x, n.y, n.z, n.dot((p0 + p1 + p2) / 3.0)]
-            })
-            .collect();
+        let planes: Vec<[f32; 4]> = body.slot_positions.par_iter().map(triangle_plane).collect();
         // The whole body's box is the BVH root's.
         let (lo, hi) = body.nodes.first().map_or(([0.0; 3], [0.0; 3]), |n| (n.min, n.max));
         // One cell beyond the margin all round: every point off the grid is more than the
@@ -97,55 +151,42 @@ impl NearGrid {
         let origin: [f32; 3] = std::array::from_fn(|k| lo[k] - pad);
         let dims: [usize; 3] = std::array::from_fn(|k| ((hi[k] - lo[k] + 2.0 * pad) / cell).ceil().max(1.0) as usize + 1);
         let n = dims[0] * dims[1] * dims[2];
-        let to_cell = |x: f32, k: usize| (((x - origin[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        // `as` truncates towards zero and saturates negatives to 0: the floor, clamped below.
+        let to_cell = |x: f32, k: usize| (((x - origin[k]) / cell) as usize).min(dims[k] - 1);
+        let corner = |c: [usize; 3]| -> [f32; 3] { std::array::from_fn(|k| origin[k] + c[k] as f32 * cell) };
         // f32 rounding: list a triangle a hair beyond the margin rather than miss one inside it.
         let grow = margin * (1.0 + 1e-5) + 1e-6 * extent;
-        let half = 0.5 * cell;
-        let half_diagonal = half * 3f32.sqrt();
         // Per slot, the cells its margin box touches and whose centre is within reach of its
-        // plane (a cell farther than the margin from the plane is farther from the triangle).
-        let cells_of = |b: &[f32; 6], q: &[f32; 4], out: &mut Vec<u32>| {
-            let c0: [usize; 3] = std::array::from_fn(|k| to_cell(b[k] - grow, k));
-            let c1: [usize; 3] = std::array::from_fn(|k| to_cell(b[k + 3] + grow, k));
-            let normal = Vec3::new(q[0], q[1], q[2]);
-            for z in c0[2]..=c1[2] {
-                for y in c0[1]..=c1[1] {
-                    for x in c0[0]..=c1[0] {
-                        if normal != Vec3::ZERO {
-                            let centre = Vec3::new(
-                                origin[0] + (x as f32 + 0.5) * cell,
-                                origin[1] + (y as f32 + 0.5) * cell,
-                                origin[2] + (z as f32 + 0.5) * cell,
-                            );
-                            if (normal.dot(centre) - q[3]).abs() > grow + half_diagonal * (1.0 + 1e-5) {
-                                continue;
-                            }
-                        }
-                        out.push((x + dims[0] * (y + dims[1] * z)) as u32);
-                    }
-                }
-            }
-        };
+        // plane.
         let per_slot: Vec<Vec<u32>> = boxes
             .par_iter()
             .zip(planes.par_iter())
             .with_min_len(256)
             .map(|(b, q)| {
-                let mut v = Vec::new();
-                cells_of(b, q, &mut v);
-                v
+                let c0: [usize; 3] = std::array::from_fn(|k| to_cell(b[k] - grow, k));
+                let c1: [usize; 3] = std::array::from_fn(|k| to_cell(b[k + 3] + grow, k));
+                let mut cells = Vec::new();
+                for z in c0[2]..=c1[2] {
+                    for y in c0[1]..=c1[1] {
+                        for x in c0[0]..=c1[0] {
+                            if plane_reaches(q, corner([x, y, z]), cell, grow) {
+                                cells.push((x + dims[0] * (y + dims[1] * z)) as u32);
+                            }
+                        }
+                    }
+                }
+                cells
             })
             .collect();
-        let mut counts = vec![0u32; n + 1];
+        let mut offsets = vec![0u32; n + 1];
         for cells in &per_slot {
             for &c in cells {
-                counts[c as usize + 1] += 1;
+                offsets[c as usize + 1] += 1;
             }
         }
         for i in 0..n {
-            counts[i + 1] += counts[i];
+            offsets[i + 1] += offsets[i];
         }
-        let offsets = counts;
         let mut fill = offsets.clone();
         let mut entries = vec![0u32; offsets[n] as usize];
         for (slot, cells) in per_slot.iter().enumerate() {
@@ -155,6 +196,21 @@ impl NearGrid {
             }
         }
         drop(fill);
+        drop(per_slot);
+        // Per listed cell, the sub-cells its triangles may reach.
+        let sub = cell / SUB as f32;
+        let mut reached = vec![0u64; n];
+        reached.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(z, slab)| {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let c = x + dims[0] * (y + dims[1] * z);
+                    let list = &entries[offsets[c] as usize..offsets[c + 1] as usize];
+                    if !list.is_empty() {
+                        slab[x + dims[0] * y] = reached_sub_cells(list, &boxes, &planes, corner([x, y, z]), sub, grow);
+                    }
+                }
+            }
+        });
         // Empty cells reached from the border without crossing a listed cell are outside.
         let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
         let mut stack: Vec<usize> = Vec::new();
@@ -187,7 +243,7 @@ impl NearGrid {
         }
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
-        NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, planes, plane_slack, margin, offsets, entries, side }
+        NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, planes, plane_slack, margin, offsets, entries, side, reached }
     }
 
     /// Distance within which every triangle is listed, m.
@@ -200,18 +256,20 @@ impl NearGrid {
         self.cell
     }
 
-    /// The cell holding `p`, None off the grid.
+    /// The cell holding `p` and the sub-cell within it, None off the grid.
     #[inline]
-    fn cell_of(&self, p: [f32; 3]) -> Option<usize> {
+    fn cell_of(&self, p: [f32; 3]) -> Option<(usize, usize)> {
         let mut idx = [0usize; 3];
+        let mut sub = [0usize; 3];
         for k in 0..3 {
             let u = (p[k] - self.origin[k]) * self.inv_cell;
             if !(u >= 0.0 && u < self.dims[k] as f32) {
                 return None;
             }
             idx[k] = u as usize;
+            sub[k] = (((u - idx[k] as f32) * SUB as f32) as usize).min(SUB - 1);
         }
-        Some(idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]))
+        Some((idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]), sub[0] + SUB * (sub[1] + SUB * sub[2])))
     }
 }
 
@@ -233,12 +291,18 @@ impl BodyDistance {
     /// rejected by box.
     pub fn closest_in_grid(&self, p: [f32; 3], hint: Option<u32>) -> Option<NearAnswer> {
         let grid = self.near.as_ref()?;
-        let Some(c) = grid.cell_of(p) else { return Some(NearAnswer::Outside) };
+        let Some((c, f)) = grid.cell_of(p) else { return Some(NearAnswer::Outside) };
         match grid.side[c] {
             OUTSIDE => return Some(NearAnswer::Outside),
             INSIDE => return Some(NearAnswer::Inside),
             _ => {}
         }
+        // No triangle reaches the sub-cell: none is within the margin of `p` (so neither is
+        // the hint).
+        if grid.reached[c] >> f & 1 == 0 {
+            return Some(NearAnswer::Clear);
+        }
+        let list = &grid.entries[grid.offsets[c] as usize..grid.offsets[c + 1] as usize];
         let pv = Vec3::from_array(p);
         // Only triangles nearer than the margin matter: anything unlisted is farther. A hint
         // nearer than that bounds the closest from the start (and is then exact itself when
@@ -252,7 +316,7 @@ impl BodyDistance {
                 best = Some(slot);
             }
         }
-        for &slot in &grid.entries[grid.offsets[c] as usize..grid.offsets[c + 1] as usize] {
+        for &slot in list {
             let b = &grid.boxes[slot as usize];
             let mut box_d2 = 0f32;
             for k in 0..3 {
@@ -381,5 +445,40 @@ mod tests {
         assert_eq!(d.near_grid().unwrap().margin(), 0.02);
         let seen = check_against_the_bvh(&d, 0.02, 3, 20000);
         assert!(seen[0] > 100 && seen[2] > 100 && seen[3] > 100, "{seen:?}");
+    }
+
+    #[test]
+    fn sub_cell_bits_cover_every_point_within_the_margin() {
+        // Triangles of all sizes and tilts around a cell, a sliver and a zero-area one among
+        // them: every sampled point of the cell within the margin of a triangle must be in a
+        // sub-cell whose bit that triangle sets, and far triangles must leave bits clear.
+        let (cell, margin) = (0.01f32, 0.003f32);
+        let base = [0.2f32, -0.1, 0.05];
+        let grow = margin * (1.0 + 1e-5) + 1e-6;
+        let mut rng = Rng(21);
+        let mut clear = 0;
+        for i in 0..300 {
+            let mut corner = || std::array::from_fn::<f32, 3, _>(|k| base[k] + (rng.uniform() as f32 * 1.6 - 0.3) * cell);
+            let mut t = [corner(), corner(), corner()];
+            match i % 10 {
+                0 => t[2] = t[1],
+                1 => t[2] = std::array::from_fn(|k| 0.5 * (t[0][k] + t[1][k]) + 1e-7),
+                _ => {}
+            }
+            let (lo, hi) = triangle_box(&t);
+            let boxes = [[lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]]];
+            let planes = [triangle_plane(&t)];
+            let bits = reached_sub_cells(&[0], &boxes, &planes, base, cell / SUB as f32, grow);
+            clear += bits.count_zeros();
+            for _ in 0..400 {
+                let u: [f32; 3] = std::array::from_fn(|_| rng.uniform() as f32 * 0.99999);
+                let p = Vec3::new(base[0] + u[0] * cell, base[1] + u[1] * cell, base[2] + u[2] * cell);
+                if slot_distance2(p, &t) < margin * margin {
+                    let s: [usize; 3] = std::array::from_fn(|k| (u[k] * SUB as f32) as usize);
+                    assert!(bits >> (s[0] + SUB * (s[1] + SUB * s[2])) & 1 == 1, "triangle {t:?}: point {p} within the margin, sub-cell {s:?} not set");
+                }
+            }
+        }
+        assert!(clear > 300 * 64 / 4, "only {clear} bits clear");
     }
 }
