@@ -31,8 +31,10 @@ const _: () = assert!(SUB == 4, "reached_sub_cells tests a row of 4 sub-cells at
 pub struct NearGrid {
     origin: [f32; 3],
     cell: f32,
-    inv_cell: f32,
     dims: [usize; 3],
+    /// SUB / cell (1/m), and the grid's size in sub-cells, for the lookup.
+    inv_sub: f32,
+    sub_dims: [f32; 3],
     /// Per slot: its triangle's box (lowest corner, highest corner) and plane (unit normal,
     /// offset; zero for a zero-area triangle), the two cheap lower bounds tried before the
     /// exact distance.
@@ -243,7 +245,8 @@ impl NearGrid {
         }
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
-        NearGrid { origin, cell, inv_cell: 1.0 / cell, dims, boxes, planes, plane_slack, margin, offsets, entries, side, reached }
+        let sub_dims = dims.map(|d| (d * SUB) as f32);
+        NearGrid { origin, cell, dims, inv_sub: SUB as f32 / cell, sub_dims, boxes, planes, plane_slack, margin, offsets, entries, side, reached }
     }
 
     /// Distance within which every triangle is listed, m.
@@ -262,12 +265,14 @@ impl NearGrid {
         let mut idx = [0usize; 3];
         let mut sub = [0usize; 3];
         for k in 0..3 {
-            let u = (p[k] - self.origin[k]) * self.inv_cell;
-            if !(u >= 0.0 && u < self.dims[k] as f32) {
+            // In sub-cell units: the integer part is the sub-cell along k, a SUB-th of it the cell.
+            let u = (p[k] - self.origin[k]) * self.inv_sub;
+            if !(u >= 0.0 && u < self.sub_dims[k]) {
                 return None;
             }
-            idx[k] = u as usize;
-            sub[k] = (((u - idx[k] as f32) * SUB as f32) as usize).min(SUB - 1);
+            let s = u as u32 as usize;
+            idx[k] = s / SUB;
+            sub[k] = s % SUB;
         }
         Some((idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]), sub[0] + SUB * (sub[1] + SUB * sub[2])))
     }
