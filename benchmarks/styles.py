@@ -71,7 +71,7 @@ def main() -> None:
         rep["kdsm_pushout_exact_depth"] = float(max(depth, 0.0))
         for k, v in t.items():
             rows[k].append(v)
-        reports.append({"frame": f, "mean_wetness": float(w.mean()), **rep})
+        reports.append({"frame": f, "mean_wetness": float(w.mean()), "seconds": dict(t), **rep})
     out = {
         "scene": "bear-blendshape", "scale": a.scale, "buffers": not a.fresh, "particles": groom.particle_count, "strands": groom.strand_count,
         "styles": run.styles.names(), "cores": os.cpu_count(),
@@ -90,10 +90,14 @@ def main() -> None:
     for k, v in out["per_frame_s"].items():
         print(f"    {k:<19} {v:8.3f}")
     pf = out["per_frame_s"]
+    # The median hides the wet end of the shot (matted hair on the skin costs the most): the mean too.
+    print(f"  mean over the frames: total {statistics.mean(rows['total']):.3f}, "
+          f"total_kdsm_pushout {statistics.mean(rows['total_kdsm_pushout']):.3f}")
     print(f"  exact pushout {pf['total']:.2f} s/frame, KDSM pushout {pf['total_kdsm_pushout']:.2f} s/frame "
           f"({pf['blend'] / pf['blend_kdsm_pushout']:.1f}x faster blend); target <= 1 s")
     for r in reports:
-        print(f"  frame {r['frame']:>3}: mean wetness {r['mean_wetness']:.2f}, length err {r['max_length_error']:.1e}, "
+        print(f"  frame {r['frame']:>3}: {r['seconds']['total']:.2f} s (blend {r['seconds']['blend']:.2f}), "
+              f"mean wetness {r['mean_wetness']:.2f}, length err {r['max_length_error']:.1e}, "
               f"penetration {r['max_penetration']:.1e} m, pushed {r['pushed']:,}; KDSM pushout leaves "
               f"{1e3 * r['kdsm_pushout_exact_depth']:.1f} mm inside the exact body")
     sys.stdout.flush()
