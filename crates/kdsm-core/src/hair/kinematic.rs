@@ -196,6 +196,9 @@ fn onto_offset_plane(prev: [f32; 3], l: f32, y: [f32; 3], n: [f32; 3], push: f32
     on_sphere(prev, sub(p, prev), l, n)
 }
 
+/// Particles whose targets are computed ahead of the sweep, at most.
+const TARGET_RUN: usize = 64;
+
 #[allow(clippy::too_many_arguments)]
 fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
     target: &F,
@@ -230,110 +233,119 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
         Some(Pushout::Exact(b)) => b.distance.near_grid().map_or(0.0, |g| g.margin()),
         _ => 0.0,
     };
-    for i in a + 1..b {
-        let k = i - a;
-        let (x, l, tet) = target(i);
-        let mut y = on_sphere(prev, sub(x, prev), l, last_dir);
-        let goal = params.thickness.min(0.9999 * (prev_upper + l));
-        if let Some(Pushout::Kdsm(field)) = body {
-            let mut moved = false;
-            let mut it = 0;
-            let phi = loop {
-                let (phi, n) = field.sample(tet, y);
-                if phi >= goal * 0.999 || it == params.pushout_iterations || n == [0.0; 3] {
-                    break phi;
-                }
-                y = onto_offset_plane(prev, l, y, n, params.thickness - phi);
-                moved = true;
-                it += 1;
-            };
-            report.pushed += moved as usize;
-            report.max_penetration = report.max_penetration.max((-phi).max(0.0) as f64);
-            prev_upper = phi;
+    // The targets of a run of particles first: they do not depend on the sweep, so their
+    // gathers and arithmetic overlap instead of waiting behind each particle's square root.
+    let mut targets = [([0.0f32; 3], 0.0f32, 0u32); TARGET_RUN];
+    for c0 in (a + 1..b).step_by(TARGET_RUN) {
+        let c1 = (c0 + TARGET_RUN).min(b);
+        for (slot, i) in targets.iter_mut().zip(c0..c1) {
+            *slot = target(i);
         }
-        if let Some(Pushout::Exact(body)) = body {
-            let distance = body.distance;
-            // The signed distance at the final y when a query already told it (a lower bound
-            // where the near grid only proved it far enough out).
-            let mut known = None;
-            let mut upper = f32::INFINITY;
-            let mut moved = false;
-            // Every y tried lies on the sphere of radius l around prev: this bounds its
-            // distance from below.
-            let chained = prev_lower - l;
-            // The outermost position tried, for a crease where the pushes do not converge.
-            let mut best: Option<([f32; 3], f32)> = None;
-            for it in 0..params.pushout_iterations {
-                if it == 0 && chained >= params.thickness {
-                    known = Some(chained);
-                    break;
-                }
-                let s = match distance.closest_in_grid(y, hint) {
-                    // No triangle within the margin (≥ the thickness): far enough out, when
-                    // the side is known or follows from the chained bound.
-                    Some(NearAnswer::Outside) => {
-                        known = Some(margin);
-                        break;
+        for i in c0..c1 {
+            let k = i - a;
+            let (x, l, tet) = targets[i - c0];
+            let mut y = on_sphere(prev, sub(x, prev), l, last_dir);
+            let goal = params.thickness.min(0.9999 * (prev_upper + l));
+            if let Some(Pushout::Kdsm(field)) = body {
+                let mut moved = false;
+                let mut it = 0;
+                let phi = loop {
+                    let (phi, n) = field.sample(tet, y);
+                    if phi >= goal * 0.999 || it == params.pushout_iterations || n == [0.0; 3] {
+                        break phi;
                     }
-                    Some(NearAnswer::Clear) if chained > -margin => {
-                        known = Some(margin);
-                        break;
-                    }
-                    Some(NearAnswer::Closest(c)) => c,
-                    _ => match distance.closest_near(y, f32::INFINITY, hint) {
-                        Some(c) => c,
-                        None => break,
-                    },
+                    y = onto_offset_plane(prev, l, y, n, params.thickness - phi);
+                    moved = true;
+                    it += 1;
                 };
-                hint = Some(s.triangle);
-                if s.signed_distance >= goal * 0.999 {
-                    known = Some(s.signed_distance);
-                    upper = s.signed_distance;
-                    break;
-                }
-                if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
-                    best = Some((y, s.signed_distance));
-                }
-                y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
-                moved = true;
+                report.pushed += moved as usize;
+                report.max_penetration = report.max_penetration.max((-phi).max(0.0) as f64);
+                prev_upper = phi;
             }
-            if moved {
-                report.pushed += 1;
-            }
-            let lower = match known {
-                Some(sd) => sd,
-                None => {
-                    // The pushes ran out: keep the final y or the outermost one tried.
-                    let last = distance.closest_near(y, f32::INFINITY, hint).map_or(f32::INFINITY, |c| c.signed_distance);
-                    upper = last;
-                    match best {
-                        Some((b, sd)) if sd > last => {
-                            y = b;
-                            upper = sd;
-                            sd
-                        }
-                        _ => last,
+            if let Some(Pushout::Exact(body)) = body {
+                let distance = body.distance;
+                // The signed distance at the final y when a query already told it (a lower bound
+                // where the near grid only proved it far enough out).
+                let mut known = None;
+                let mut upper = f32::INFINITY;
+                let mut moved = false;
+                // Every y tried lies on the sphere of radius l around prev: this bounds its
+                // distance from below.
+                let chained = prev_lower - l;
+                // The outermost position tried, for a crease where the pushes do not converge.
+                let mut best: Option<([f32; 3], f32)> = None;
+                for it in 0..params.pushout_iterations {
+                    if it == 0 && chained >= params.thickness {
+                        known = Some(chained);
+                        break;
                     }
+                    let s = match distance.closest_in_grid(y, hint) {
+                        // No triangle within the margin (≥ the thickness): far enough out, when
+                        // the side is known or follows from the chained bound.
+                        Some(NearAnswer::Outside) => {
+                            known = Some(margin);
+                            break;
+                        }
+                        Some(NearAnswer::Clear) if chained > -margin => {
+                            known = Some(margin);
+                            break;
+                        }
+                        Some(NearAnswer::Closest(c)) => c,
+                        _ => match distance.closest_near(y, f32::INFINITY, hint) {
+                            Some(c) => c,
+                            None => break,
+                        },
+                    };
+                    hint = Some(s.triangle);
+                    if s.signed_distance >= goal * 0.999 {
+                        known = Some(s.signed_distance);
+                        upper = s.signed_distance;
+                        break;
+                    }
+                    if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
+                        best = Some((y, s.signed_distance));
+                    }
+                    y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
+                    moved = true;
                 }
-            };
-            report.max_penetration = report.max_penetration.max((-lower).max(0.0) as f64);
-            prev_lower = lower;
-            prev_upper = upper;
-        }
-        let d = sub(y, prev);
-        if l > 0.0 {
-            // In f32 (the difference of two nearby f32 positions is exact, so this is the
-            // stored segment's length to ~1e-7): squared lengths against the band the maximum
-            // so far allows, a square root and a division only when it grows.
-            let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-            let (lo, hi) = (l * (1.0 - max_length_error), l * (1.0 + max_length_error));
-            if len2 < lo * lo || len2 > hi * hi {
-                max_length_error = max_length_error.max((len2.sqrt() - l).abs() / l);
+                if moved {
+                    report.pushed += 1;
+                }
+                let lower = match known {
+                    Some(sd) => sd,
+                    None => {
+                        // The pushes ran out: keep the final y or the outermost one tried.
+                        let last = distance.closest_near(y, f32::INFINITY, hint).map_or(f32::INFINITY, |c| c.signed_distance);
+                        upper = last;
+                        match best {
+                            Some((b, sd)) if sd > last => {
+                                y = b;
+                                upper = sd;
+                                sd
+                            }
+                            _ => last,
+                        }
+                    }
+                };
+                report.max_penetration = report.max_penetration.max((-lower).max(0.0) as f64);
+                prev_lower = lower;
+                prev_upper = upper;
             }
-            last_dir = d;
+            let d = sub(y, prev);
+            if l > 0.0 {
+                // In f32 (the difference of two nearby f32 positions is exact, so this is the
+                // stored segment's length to ~1e-7): squared lengths against the band the maximum
+                // so far allows, a square root and a division only when it grows.
+                let len2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+                let (lo, hi) = (l * (1.0 - max_length_error), l * (1.0 + max_length_error));
+                if len2 < lo * lo || len2 > hi * hi {
+                    max_length_error = max_length_error.max((len2.sqrt() - l).abs() / l);
+                }
+                last_dir = d;
+            }
+            out[k] = y;
+            prev = y;
         }
-        out[k] = y;
-        prev = y;
     }
     report.max_length_error = report.max_length_error.max(max_length_error as f64);
 }
