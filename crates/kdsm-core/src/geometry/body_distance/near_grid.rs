@@ -127,6 +127,50 @@ fn triangle_plane(t: &[[f32; 3]; 3]) -> [f32; 4] {
     [n.x, n.y, n.z, n.dot((p0 + p1 + p2) / 3.0)]
 }
 
+/// Marks `OUTSIDE` every `INSIDE` cell of `side` (#cells, x fastest, `dims`) that empty cells
+/// connect to the grid's border, and the empty border cells themselves.
+fn flood_outside(side: &mut [u8], dims: [usize; 3]) {
+    let strides = [1usize, dims[0], dims[0] * dims[1]];
+    let at = |x: usize, y: usize, z: usize| x + dims[0] * (y + dims[1] * z);
+    let border = |c: [usize; 3]| (0..3).any(|k| c[k] == 0 || c[k] + 1 == dims[k]);
+    let mut stack: Vec<usize> = Vec::new();
+    // The border cells are marked without being expanded: they seed their empty interior
+    // neighbours instead, so every cell on the stack is interior and has all six neighbours.
+    let mut seeds = Vec::new();
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                if border([x, y, z]) && side[at(x, y, z)] == INSIDE {
+                    side[at(x, y, z)] = OUTSIDE;
+                    seeds.push([x, y, z]);
+                }
+            }
+        }
+    }
+    for c in seeds {
+        for k in 0..3 {
+            for n in [c[k].wrapping_sub(1), c[k] + 1] {
+                let mut m = c;
+                m[k] = n;
+                if n < dims[k] && !border(m) && side[at(m[0], m[1], m[2])] == INSIDE {
+                    side[at(m[0], m[1], m[2])] = OUTSIDE;
+                    stack.push(at(m[0], m[1], m[2]));
+                }
+            }
+        }
+    }
+    while let Some(idx) = stack.pop() {
+        for s in strides {
+            for n in [idx - s, idx + s] {
+                if side[n] == INSIDE {
+                    side[n] = OUTSIDE;
+                    stack.push(n);
+                }
+            }
+        }
+    }
+}
+
 impl NearGrid {
     /// The grid of `body`'s current pose: cells of about `cell` m (at most 256 along the
     /// longest axis), triangles listed within `margin` m.
@@ -215,34 +259,7 @@ impl NearGrid {
         });
         // Empty cells reached from the border without crossing a listed cell are outside.
         let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
-        let mut stack: Vec<usize> = Vec::new();
-        let seed = |idx: usize, side: &mut Vec<u8>, stack: &mut Vec<usize>| {
-            if side[idx] == INSIDE {
-                side[idx] = OUTSIDE;
-                stack.push(idx);
-            }
-        };
-        for z in 0..dims[2] {
-            for y in 0..dims[1] {
-                for x in 0..dims[0] {
-                    if x == 0 || y == 0 || z == 0 || x + 1 == dims[0] || y + 1 == dims[1] || z + 1 == dims[2] {
-                        seed(x + dims[0] * (y + dims[1] * z), &mut side, &mut stack);
-                    }
-                }
-            }
-        }
-        let strides = [1usize, dims[0], dims[0] * dims[1]];
-        while let Some(idx) = stack.pop() {
-            let c = [idx % dims[0], (idx / dims[0]) % dims[1], idx / (dims[0] * dims[1])];
-            for axis in 0..3 {
-                if c[axis] > 0 {
-                    seed(idx - strides[axis], &mut side, &mut stack);
-                }
-                if c[axis] + 1 < dims[axis] {
-                    seed(idx + strides[axis], &mut side, &mut stack);
-                }
-            }
-        }
+        flood_outside(&mut side, dims);
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         let sub_dims = dims.map(|d| (d * SUB) as f32);
@@ -486,4 +503,45 @@ mod tests {
         }
         assert!(clear > 300 * 64 / 4, "only {clear} bits clear");
     }
+
+    #[test]
+    fn the_outside_is_what_empty_cells_connect_to_the_border() {
+        // Random walls (listed cells) in a small grid, against a plain breadth-first fill.
+        let dims = [7usize, 5, 6];
+        let n = dims[0] * dims[1] * dims[2];
+        let mut rng = Rng(9);
+        for _ in 0..200 {
+            let side: Vec<u8> = (0..n).map(|_| if rng.uniform() < 0.45 { 0 } else { INSIDE }).collect();
+            let mut got = side.clone();
+            flood_outside(&mut got, dims);
+            let mut want = side.clone();
+            let mut queue = std::collections::VecDeque::new();
+            for c in 0..n {
+                let p = [c % dims[0], (c / dims[0]) % dims[1], c / (dims[0] * dims[1])];
+                if (0..3).any(|k| p[k] == 0 || p[k] + 1 == dims[k]) && want[c] == INSIDE {
+                    want[c] = OUTSIDE;
+                    queue.push_back(p);
+                }
+            }
+            while let Some(p) = queue.pop_front() {
+                for k in 0..3 {
+                    for d in [-1i64, 1] {
+                        let mut q = p;
+                        let v = p[k] as i64 + d;
+                        if v < 0 || v >= dims[k] as i64 {
+                            continue;
+                        }
+                        q[k] = v as usize;
+                        let c = q[0] + dims[0] * (q[1] + dims[1] * q[2]);
+                        if want[c] == INSIDE {
+                            want[c] = OUTSIDE;
+                            queue.push_back(q);
+                        }
+                    }
+                }
+            }
+            assert_eq!(got, want);
+        }
+    }
 }
+
