@@ -147,10 +147,10 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, de
     if deform is not None:
         with t.stage("dynamic_mesh"):
             kdsm_vertices, extra = deform(frame, sk.vertices)
+    p = ctx.groom.particle_count
     if ctx.styles is not None:
         from kdsm.kinematic import KinematicReport
 
-        p = ctx.groom.particle_count
         with t.stage("wetness"):
             wet = ctx.styles.wetness(ctx.groom, frame, out=_buffer(buffers, "wetness", (p,)))
         with t.stage("styles"):
@@ -164,7 +164,7 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, de
             hair, report = kinematic_step(kdsm_vertices, ctx.kdsm, ctx.embedding, ctx.groom, body_vertices, ctx.body,
                                           thickness=ctx.thickness, rest_lengths=ctx.rest_lengths,
                                           kdsm_phi=ctx.kdsm_phi,
-                                          out=_buffer(buffers, "hair", (ctx.groom.particle_count, 3)))
+                                          out=_buffer(buffers, "hair", (p, 3)))
     if not np.isfinite(hair).all():
         raise KdsmError(f"frame {frame}: the kinematic step produced non-finite positions")
     stats = {

@@ -327,10 +327,15 @@ impl<'py, T: Element, D: Dimension> OutArray<'py, T, D> {
     pub fn into_array(self) -> Bound<'py, numpy::PyArray<T, D>> {
         match self {
             OutArray::New(a) => a,
-            OutArray::Given(a) => {
-                let array: &Bound<'py, numpy::PyArray<T, D>> = &a;
-                array.clone()
-            }
+            given => given.array().clone(),
+        }
+    }
+
+    /// The numpy array written into.
+    fn array(&self) -> &Bound<'py, numpy::PyArray<T, D>> {
+        match self {
+            OutArray::New(a) => a,
+            OutArray::Given(a) => a,
         }
     }
 }
@@ -338,10 +343,7 @@ impl<'py, T: Element, D: Dimension> OutArray<'py, T, D> {
 impl<'py, T: Element> OutArray<'py, T, numpy::Ix2> {
     /// The rows of an (N, K) array.
     pub fn rows<const K: usize>(&mut self) -> &mut [[T; K]] {
-        let width = match self {
-            OutArray::New(a) => a.shape()[1],
-            OutArray::Given(a) => a.shape()[1],
-        };
+        let width = self.array().shape()[1];
         assert_eq!(width, K, "row width");
         self.as_mut_slice().as_chunks_mut::<K>().0
     }

@@ -69,16 +69,30 @@ pub enum NearAnswer {
     Inside,
 }
 
+/// Whether `q` (a triangle's plane, [`triangle_plane`]) is no plane: the triangle is a sliver.
+#[inline]
+fn no_plane(q: &[f32; 4]) -> bool {
+    q[..3] == [0.0; 3]
+}
+
+/// How far from a cell's centre (cell edge `size` m) a plane may pass and the triangle on it
+/// still come within the margin (grown by `grow`) of the cell: the grown margin plus the half
+/// diagonal, a hair more against rounding.
+#[inline]
+fn plane_reach(size: f32, grow: f32) -> f32 {
+    grow + 0.5 * size * 3f32.sqrt() * (1.0 + 1e-5)
+}
+
 /// Whether a triangle with plane `q` may come within the margin (grown by `grow`) of that
 /// cell: a cell farther than the margin from the plane is farther from the triangle. A
 /// zero-area triangle (no plane) always may.
 #[inline]
 fn plane_reaches(q: &[f32; 4], lo: [f32; 3], size: f32, grow: f32) -> bool {
-    if q[..3] == [0.0; 3] {
+    if no_plane(q) {
         return true;
     }
     let centre = Vec3::from_array(lo) + Vec3::splat(0.5 * size);
-    (Vec3::new(q[0], q[1], q[2]).dot(centre) - q[3]).abs() <= grow + 0.5 * size * 3f32.sqrt() * (1.0 + 1e-5)
+    (Vec3::new(q[0], q[1], q[2]).dot(centre) - q[3]).abs() <= plane_reach(size, grow)
 }
 
 /// The sub-cells (of edge `sub` m, `SUB`³ of them from the corner `base`) that a triangle of
@@ -88,7 +102,7 @@ fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base
     let inv_sub = 1.0 / sub;
     // `as` truncates towards zero and saturates negatives to 0: the floor, clamped below.
     let to_sub = |x: f32| ((x * inv_sub) as usize).min(SUB - 1);
-    let reach = grow + 0.5 * sub * 3f32.sqrt() * (1.0 + 1e-5);
+    let reach = plane_reach(sub, grow);
     let mut bits = 0u64;
     for &slot in list {
         let (b, q) = (&boxes[slot as usize], &planes[slot as usize]);
@@ -99,7 +113,7 @@ fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base
         let step = [q[0] * sub, q[1] * sub, q[2] * sub];
         // Per row along x, the sub-cells the box touches whose centre is within reach of the
         // plane (all of them for a zero-area triangle, which has no plane).
-        let flat = q[..3] == [0.0; 3];
+        let flat = no_plane(q);
         let in_box = ((1u64 << (s1[0] + 1)) - 1) & !((1u64 << s0[0]) - 1);
         for z in s0[2]..=s1[2] {
             for y in s0[1]..=s1[1] {
@@ -357,7 +371,7 @@ impl BodyDistance {
             }
             // A triangle with a plane passed the zero-area test that `slot_distance2` makes.
             let t = &self.slot_positions[slot as usize];
-            let d2 = if q[..3] == [0.0; 3] {
+            let d2 = if no_plane(q) {
                 slot_distance2(pv, t)
             } else {
                 regular_distance2(pv, Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]))
