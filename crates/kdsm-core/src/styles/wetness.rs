@@ -8,9 +8,9 @@
 //!
 //! The particle's look follows its water with a first-order lag of speed `k_p` (1/s):
 //! `dℓ/dt = k_p (u_p − ℓ)`, `ℓ = u_p` before the first key. Because `u_p` is piecewise linear
-//! in t (the curve's keys plus the clamp's crossing times), ℓ has an exact closed form on each
-//! piece, so any frame's look is computed alone from the curve, in O(#keys) per particle:
-//! frames stay independent and parallel. `k_p = ∞` means no lag (ℓ = u_p).
+//! in t (the curve's keys plus the clamp's crossing times), ℓ has an exact closed form, a sum
+//! over the curve's key intervals, so any frame's look is computed alone from the curve, in
+//! O(#keys) per particle: frames stay independent and parallel. `k_p = ∞` means no lag (ℓ = u_p).
 use rayon::prelude::*;
 
 /// A piecewise-linear curve over time, held constant before the first and after the last key.
@@ -49,167 +49,155 @@ impl Curve {
     }
 }
 
-/// The look after following a linear input from `u0` to `u1` over `dt` s at speed `k` (1/s),
-/// starting at `l0`: `u1 − (u1 − u0)(1 − e)/(k dt) + (l0 − u0) e`, `e = exp(−k dt)`.
-#[inline]
-fn follow(l0: f64, u0: f64, u1: f64, dt: f64, k: f64) -> f64 {
-    if !(dt > 0.0) {
-        return l0;
+/// e^x for x ≤ 0, within 1e-14 relative (about 3e-308 below x = −708), with no branch, so
+/// that a loop over it vectorizes (a libm call does not).
+#[inline(always)]
+fn exp_nonpositive(x: f64) -> f64 {
+    // 1.5·2^52: adding it rounds to an integer held in the low mantissa bits.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    const LN2_HI: f64 = 0.693_147_180_369_123_8;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    let x = x.max(-708.0).min(0.0);
+    let t = x * std::f64::consts::LOG2_E + ROUND;
+    let n = t - ROUND;
+    // e^x = 2^n e^r, |r| ≤ ln2 / 2: Taylor to degree 11 (remainder below 1e-14).
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let mut p = 1.0 / 39_916_800.0;
+    for c in [1.0 / 3_628_800.0, 1.0 / 362_880.0, 1.0 / 40_320.0, 1.0 / 5_040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = p * r + c;
     }
-    if !k.is_finite() {
-        return u1;
-    }
-    if l0 == u0 && u0 == u1 {
-        // At rest on a constant input (dry before the water arrives, or soaked): no motion,
-        // exactly what the formula gives, without its exponential.
-        return l0;
-    }
-    let x = k * dt;
-    if !(x > 0.0) {
-        return l0;
-    }
-    let e = (-x).exp();
-    if u0 == u1 {
-        return u0 + (l0 - u0) * e;
-    }
-    // (1 − e)/x: its series where 1 − e would cancel (relative error below 1e-13 either side
-    // of the switch), else directly.
-    let g = if x < 1e-2 { 1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0))) } else { (1.0 - e) / x };
-    u1 - (u1 - u0) * g + (l0 - u0) * e
+    // 2^n from n's bits in t (the higher bits shift out).
+    p * f64::from_bits(t.to_bits().wrapping_add(1023) << 52)
 }
 
-/// The look followed along consecutive pieces of the input, with runs of constant input
-/// merged into one piece (one exponential for, say, "soaked since the water passed").
-struct Lag {
-    l: f64,
-    k: f64,
-    /// A run of constant input `hold_u` lasting `hold` s, not yet applied.
-    hold_u: f64,
-    hold: f64,
+/// A key interval of the curve (up to the time looked at) on which the water moves.
+#[derive(Clone, Copy, Debug)]
+struct Ramp {
+    /// Start and end of the interval, s (the end cut at the time looked at).
+    t0: f64,
+    t1: f64,
+    /// `scale·C(t0)`.
+    a0: f64,
+    /// The interval's `dt/da` (s) and `da/dt` (1/s), `a = scale·C`.
+    per_a: f64,
+    slope: f64,
 }
 
-impl Lag {
-    fn flush(&mut self) {
-        if self.hold > 0.0 {
-            self.l = follow(self.l, self.hold_u, self.hold_u, self.hold, self.k);
-            self.hold = 0.0;
-        }
-    }
-
-    /// A piece of input from `u0` to `u1` over `dt` s.
-    fn piece(&mut self, u0: f64, u1: f64, dt: f64) {
-        if !(dt > 0.0) {
-            return;
-        }
-        if u0 == u1 {
-            if self.hold > 0.0 && u0 != self.hold_u {
-                self.flush();
-            }
-            self.hold_u = u0;
-            self.hold += dt;
-        } else {
-            self.flush();
-            self.l = follow(self.l, u0, u1, dt, self.k);
-        }
-    }
-
-    fn finish(mut self) -> f64 {
-        self.flush();
-        self.l
-    }
-}
-
-/// What [`lagged`] needs of the curve at one time `t`, the same for every particle: the
-/// curve's pieces up to `t` (their end values looked up once, not per particle).
+/// What [`lagged`] needs of the curve at one time `t`, the same for every particle.
+///
+/// With `e = ℓ − u` the lag reads `de/dt = −k e − du/dt`, and `e = 0` before the first key,
+/// so `ℓ(t) = u(t) − ∫ e^{−k(t−τ)} u'(τ) dτ`. `u' ` is piecewise constant: on each ramp it
+/// is the ramp's slope between the times `a` crosses `level` and `level + 1/scale` (clamped
+/// to the ramp), zero elsewhere. A ramp that moves u by `Δu` over `[lo, hi]` contributes
+/// `Δu · e^{−k(t−hi)} · (1 − e^{−kΔ})/(kΔ)`, `Δ = hi − lo`: two exponentials per ramp and
+/// particle and no branch, whichever piece of the curve the particle's water is on.
 struct AtTime {
     t: f64,
     /// The curve's scale (see the module doc).
     scale: f64,
-    t_start: f64,
-    v0: f64,
-    /// `C(t)`, for the no-lag case.
+    /// `C(t)`.
     c_at_t: f64,
-    /// (t0, t1, C(t0), C(t1), dt/da) of each key interval up to `t`: da/dt the slope of
-    /// scale·C there (0 where it is flat).
-    segments: Vec<(f64, f64, f64, f64, f64)>,
-    /// Past the last key: (t − t_end, the last value) to relax toward.
-    relax: Option<(f64, f64)>,
-    /// The largest value of the curve on [t_start, t].
-    c_max: f64,
+    ramps: Vec<Ramp>,
 }
 
 impl AtTime {
     fn new(curve: &Curve, scale: f64, t: f64) -> AtTime {
-        let ts = &curve.times;
-        let mut segments = Vec::with_capacity(ts.len());
-        let mut relax = true;
+        let (ts, vs) = (&curve.times, &curve.values);
+        let mut ramps = Vec::with_capacity(ts.len());
         for i in 0..ts.len() - 1 {
-            let (t0, t1) = (ts[i] as f64, (ts[i + 1] as f64).min(t));
-            if t1 <= t0 {
+            let (t0, t1) = (ts[i] as f64, ts[i + 1] as f64);
+            if t0 >= t {
                 break;
             }
-            let (c0, c1) = (curve.values[i] as f64, curve.at(t1));
-            let da = scale * (c1 - c0);
-            segments.push((t0, t1, c0, c1, if da != 0.0 { (t1 - t0) / da } else { 0.0 }));
-            if ts[i + 1] as f64 >= t {
-                relax = false;
-                break;
+            let da = scale * (vs[i + 1] as f64 - vs[i] as f64);
+            if da != 0.0 {
+                ramps.push(Ramp { t0, t1: t1.min(t), a0: scale * vs[i] as f64, per_a: (t1 - t0) / da, slope: da / (t1 - t0) });
             }
         }
-        let v0 = curve.values[0] as f64;
-        let c_max = segments.iter().fold(v0, |m, s| m.max(s.2).max(s.3));
-        let last = *curve.values.last().unwrap() as f64;
-        AtTime {
-            t,
-            scale,
-            t_start: ts[0] as f64,
-            v0,
-            c_at_t: curve.at(t),
-            segments,
-            relax: relax.then(|| (t - *ts.last().unwrap() as f64, last)),
-            c_max: c_max.max(if relax { last } else { c_max }),
-        }
+        AtTime { t, scale, c_at_t: curve.at(t), ramps }
     }
 
+    /// The water of a particle at `level` at time t.
+    #[inline(always)]
+    fn water(&self, level: f64) -> f64 {
+        (self.scale * (self.c_at_t - level)).max(0.0).min(1.0)
+    }
+
+    /// What ramp `r` takes off the water of a particle at `level` with speed `k` (finite, ≥ 0).
+    #[inline(always)]
+    fn lag_of(&self, r: &Ramp, level: f64, k: f64) -> f64 {
+        // The times a = scale·C − scale·level crosses 0 and 1, within the ramp.
+        let at_0 = r.t0 + (self.scale * level - r.a0) * r.per_a;
+        let at_1 = at_0 + r.per_a;
+        let lo = at_0.min(at_1).max(r.t0).min(r.t1);
+        let hi = at_0.max(at_1).max(r.t0).min(r.t1);
+        let d = hi - lo;
+        let x = k * d;
+        // (1 − e^{−x})/x: its series where 1 − e^{−x} would cancel (relative error below 1e-13
+        // either side of the switch).
+        let series = 1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0)));
+        let g = if x < 1e-2 { series } else { (1.0 - exp_nonpositive(-x)) / x };
+        d * r.slope * exp_nonpositive(-k * (self.t - hi)) * g
+    }
+
+    /// The look of one particle; `k` in 1/s (∞ or NaN: no lag, ≤ 0: never moves).
     fn lagged(&self, level: f64, k: f64) -> f64 {
-        let scale = self.scale;
-        let u = |c: f64| (scale * (c - level)).clamp(0.0, 1.0);
-        let l = u(self.v0);
-        if self.t <= self.t_start || !k.is_finite() {
-            return if k.is_finite() { l } else { u(self.c_at_t) };
+        let (k, lags) = speed_of(k);
+        let mut l = self.water(level);
+        for r in &self.ramps {
+            l -= lags * self.lag_of(r, level, k);
         }
-        if scale > 0.0 && scale * (self.c_max - level) <= 0.0 && l == 0.0 {
-            // The water never reached this particle: every piece is at rest at 0.
-            return l;
+        l
+    }
+
+    /// [`AtTime::lagged`] over a run of particles (at most `RUN`), with AVX2's four lanes
+    /// where the CPU has them (the same operations, so the same answers, as two lanes).
+    fn lagged_run(&self, level: &[f32], speed: &[f32], out: &mut [f32]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked just above.
+            return unsafe { self.lagged_run_avx2(level, speed, out) };
         }
-        let mut lag = Lag { l, k: k.max(0.0), hold_u: 0.0, hold: 0.0 };
-        for &(t0, t1, c0, c1, per_a) in &self.segments {
-            // a = scale·(C − level) is linear on [t0, t1]; u = clamp(a, 0, 1) is linear
-            // between the times a crosses 0 and 1, where u is exactly 0 or 1.
-            let a0 = scale * (c0 - level);
-            let a1 = scale * (c1 - level);
-            if a1 == a0 || !(t1 > t0) {
-                lag.piece(a0.clamp(0.0, 1.0), a1.clamp(0.0, 1.0), t1 - t0);
-                continue;
+        self.lagged_run_lanes(level, speed, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn lagged_run_avx2(&self, level: &[f32], speed: &[f32], out: &mut [f32]) {
+        self.lagged_run_lanes(level, speed, out)
+    }
+
+    /// The run ramp by ramp, so that the loop over particles is the inner one and vectorizes.
+    #[inline(always)]
+    fn lagged_run_lanes(&self, level: &[f32], speed: &[f32], out: &mut [f32]) {
+        let n = out.len();
+        let (mut lv, mut k, mut lags, mut l) = ([0f64; RUN], [0f64; RUN], [0f64; RUN], [0f64; RUN]);
+        for i in 0..n {
+            lv[i] = level[i] as f64;
+            (k[i], lags[i]) = speed_of(speed[i] as f64);
+            l[i] = self.water(lv[i]);
+        }
+        for r in &self.ramps {
+            for i in 0..n {
+                l[i] -= lags[i] * self.lag_of(r, lv[i], k[i]);
             }
-            let at = |a: f64| t0 + (a - a0) * per_a;
-            // The crossings inside (t0, t1), in time order, each with u there.
-            let (first, second) = if a1 > a0 { ((0.0, at(0.0)), (1.0, at(1.0))) } else { ((1.0, at(1.0)), (0.0, at(0.0))) };
-            let (mut ta, mut ua) = (t0, a0.clamp(0.0, 1.0));
-            for (u, tc) in [first, second] {
-                if tc > ta && tc < t1 {
-                    lag.piece(ua, u, tc - ta);
-                    (ta, ua) = (tc, u);
-                }
-            }
-            lag.piece(ua, a1.clamp(0.0, 1.0), t1 - ta);
         }
-        if let Some((dt, last)) = self.relax {
-            // Past the last key the water is constant: relax toward it.
-            let ue = u(last);
-            lag.piece(ue, ue, dt);
+        for i in 0..n {
+            out[i] = l[i].max(0.0).min(1.0) as f32;
         }
-        lag.finish()
+    }
+}
+
+/// Particles per run of [`AtTime::lagged_run`].
+const RUN: usize = 256;
+
+/// A speed as the lag formula takes it: (finite k ≥ 0, 1), or (0, 0) for no lag.
+#[inline(always)]
+fn speed_of(k: f64) -> (f64, f64) {
+    if k.is_finite() {
+        (k.max(0.0), 1.0)
+    } else {
+        (0.0, 0.0)
     }
 }
 
@@ -224,8 +212,8 @@ pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t
     assert_eq!(level.len(), out.len(), "one level per particle");
     assert_eq!(speed.len(), out.len(), "one speed per particle");
     let at = AtTime::new(curve, scale as f64, t);
-    out.par_iter_mut().with_min_len(4096).zip(level.par_iter().zip(speed.par_iter())).for_each(|(o, (&lv, &k))| {
-        *o = at.lagged(lv as f64, k as f64).clamp(0.0, 1.0) as f32;
+    out.par_chunks_mut(RUN).zip(level.par_chunks(RUN).zip(speed.par_chunks(RUN))).with_min_len(16).for_each(|(o, (lv, k))| {
+        at.lagged_run(lv, k, o);
     });
 }
 
@@ -251,12 +239,49 @@ mod tests {
 
     #[test]
     fn closed_form_matches_integration_through_clamps_and_keys() {
-        let water = Curve { times: vec![0.0, 1.0, 1.5, 2.0], values: vec![0.0, 0.6, 0.6, 1.2] };
-        for &(level, k) in &[(0.1, 2.0), (0.5, 0.7), (0.9, 8.0), (-0.2, 3.0)] {
-            for &t in &[0.3, 1.0, 1.7, 2.0, 3.0] {
-                let a = lagged(&water, 5.0, level, k, t);
-                let b = integrate(&water, 5.0, level, k, t);
-                assert!((a - b).abs() < 1e-5, "level {level} k {k} t {t}: {a} vs {b}");
+        // Rising with a flat stretch, and rising then receding below the start.
+        let rising = Curve { times: vec![0.0, 1.0, 1.5, 2.0], values: vec![0.0, 0.6, 0.6, 1.2] };
+        let receding = Curve { times: vec![0.2, 0.9, 1.6, 2.4], values: vec![0.3, 1.1, 1.1, -0.2] };
+        for water in [&rising, &receding] {
+            for &(level, k) in &[(0.1, 2.0), (0.5, 0.7), (0.9, 8.0), (-0.2, 3.0), (0.45, 0.0)] {
+                for &t in &[0.1, 0.3, 1.0, 1.7, 2.0, 3.0] {
+                    let a = lagged(water, 5.0, level, k, t);
+                    let b = integrate(water, 5.0, level, k, t);
+                    assert!((a - b).abs() < 1e-5, "level {level} k {k} t {t}: {a} vs {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_branch_free_exponential_matches_libm() {
+        let mut x = 0.0f64;
+        while x > -720.0 {
+            let (a, b) = (exp_nonpositive(x), x.exp());
+            assert!((a - b).abs() <= 1e-14 * b || x < -708.0 && a < 4e-308, "x {x}: {a} vs {b}");
+            x = x * 1.01 - 1e-3;
+        }
+        for x in [-0.0, -1e-300, -f64::MIN_POSITIVE, -0.5 * std::f64::consts::LN_2] {
+            assert!((exp_nonpositive(x) - x.exp()).abs() <= 1e-14 * x.exp(), "x {x}");
+        }
+        for x in [-1e6, f64::NEG_INFINITY] {
+            assert!(exp_nonpositive(x) < 4e-308, "x {x}");
+        }
+    }
+
+    #[test]
+    fn every_particle_of_a_run_gets_its_own_closed_form() {
+        let water = Curve { times: vec![0.2, 0.9, 1.6, 2.4], values: vec![0.3, 1.1, 1.1, -0.2] };
+        let p = 3 * RUN + 17;
+        let level: Vec<f32> = (0..p).map(|i| -0.4 + 1.8 * ((i * 37) % p) as f32 / p as f32).collect();
+        let specials = [f32::INFINITY, f32::NAN, 0.0, -2.0, 1e-12, 1e6];
+        let speed: Vec<f32> = (0..p).map(|i| if i % 11 == 0 { specials[i / 11 % 6] } else { 0.05 + (i % 97) as f32 * 0.2 }).collect();
+        for t in [0.0, 0.5, 1.2, 2.0, 3.5] {
+            let mut out = vec![-1f32; p];
+            lagged_wetness(&water, 2.5, &level, &speed, t, &mut out);
+            for i in 0..p {
+                let want = lagged(&water, 2.5, level[i] as f64, speed[i] as f64, t).clamp(0.0, 1.0) as f32;
+                assert_eq!(out[i], want, "t {t} particle {i} (level {}, speed {})", level[i], speed[i]);
             }
         }
     }
