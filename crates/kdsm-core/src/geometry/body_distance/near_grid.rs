@@ -53,6 +53,9 @@ pub struct NearGrid {
     /// Per cell: bit `x + SUB·(y + SUB·z)` set when a listed triangle may come within the
     /// margin of that sub-cell (0 for a cell with an empty list).
     reached: Vec<u64>,
+    /// Per entry: the same bits for that entry's triangle alone, so that a query skips the
+    /// triangles that cannot reach its sub-cell without reading them.
+    masks: Vec<u64>,
 }
 
 /// What the near grid knows at a point.
@@ -95,17 +98,19 @@ fn plane_reaches(q: &[f32; 4], lo: [f32; 3], size: f32, grow: f32) -> bool {
     (Vec3::new(q[0], q[1], q[2]).dot(centre) - q[3]).abs() <= plane_reach(size, grow)
 }
 
-/// The sub-cells (of edge `sub` m, `SUB`³ of them from the corner `base`) that a triangle of
-/// `list` may come within the margin (grown by `grow`) of, as bits `x + SUB·(y + SUB·z)`:
-/// those its grown box touches whose centre is within reach of its plane.
-fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base: [f32; 3], sub: f32, grow: f32) -> u64 {
+/// The sub-cells (of edge `sub` m, `SUB`³ of them from the corner `base`) that each triangle
+/// of `list` may come within the margin (grown by `grow`) of, as bits `x + SUB·(y + SUB·z)`:
+/// those its grown box touches whose centre is within reach of its plane. Writes each
+/// triangle's bits to `masks` (as long as `list`) and returns their union.
+fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base: [f32; 3], sub: f32, grow: f32, masks: &mut [u64]) -> u64 {
     let inv_sub = 1.0 / sub;
     // `as` truncates towards zero and saturates negatives to 0: the floor, clamped below.
     let to_sub = |x: f32| ((x * inv_sub) as usize).min(SUB - 1);
     let reach = plane_reach(sub, grow);
-    let mut bits = 0u64;
-    for &slot in list {
+    let mut all = 0u64;
+    for (&slot, mask) in list.iter().zip(masks.iter_mut()) {
         let (b, q) = (&boxes[slot as usize], &planes[slot as usize]);
+        let mut bits = 0u64;
         let s0: [usize; 3] = std::array::from_fn(|k| to_sub(b[k] - grow - base[k]));
         let s1: [usize; 3] = std::array::from_fn(|k| to_sub(b[k + 3] + grow - base[k]));
         // The plane's height at the centre of sub-cell s0, and its step per sub-cell.
@@ -123,8 +128,10 @@ fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base
                 bits |= (if flat { in_box } else { row & in_box }) << (SUB * (y + SUB * z));
             }
         }
+        *mask = bits;
+        all |= bits;
     }
-    bits
+    all
 }
 
 /// The plane of triangle `t`: unit normal and offset, or zeros for a sliver (its normal is
@@ -257,16 +264,28 @@ impl NearGrid {
         }
         drop(fill);
         drop(per_slot);
-        // Per listed cell, the sub-cells its triangles may reach.
+        // Per listed cell and entry, the sub-cells its triangles may reach; slab by slab of
+        // cells, whose entries are contiguous.
         let sub = cell / SUB as f32;
+        let slab = dims[0] * dims[1];
         let mut reached = vec![0u64; n];
-        reached.par_chunks_mut(dims[0] * dims[1]).enumerate().for_each(|(z, slab)| {
+        let mut masks = vec![0u64; entries.len()];
+        let mut slab_masks = Vec::with_capacity(dims[2]);
+        let mut rest = masks.as_mut_slice();
+        for z in 0..dims[2] {
+            let (head, tail) = rest.split_at_mut((offsets[(z + 1) * slab] - offsets[z * slab]) as usize);
+            slab_masks.push(head);
+            rest = tail;
+        }
+        reached.par_chunks_mut(slab).zip(slab_masks.into_par_iter()).enumerate().for_each(|(z, (cells, mask))| {
+            let base = offsets[z * slab] as usize;
             for y in 0..dims[1] {
                 for x in 0..dims[0] {
                     let c = x + dims[0] * (y + dims[1] * z);
-                    let list = &entries[offsets[c] as usize..offsets[c + 1] as usize];
-                    if !list.is_empty() {
-                        slab[x + dims[0] * y] = reached_sub_cells(list, &boxes, &planes, corner([x, y, z]), sub, grow);
+                    let (a, b) = (offsets[c] as usize, offsets[c + 1] as usize);
+                    if a < b {
+                        cells[x + dims[0] * y] =
+                            reached_sub_cells(&entries[a..b], &boxes, &planes, corner([x, y, z]), sub, grow, &mut mask[a - base..b - base]);
                     }
                 }
             }
@@ -277,7 +296,7 @@ impl NearGrid {
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         let sub_dims = dims.map(|d| (d * SUB) as f32);
-        NearGrid { origin, cell, dims, inv_sub: SUB as f32 / cell, sub_dims, boxes, planes, plane_slack, margin, offsets, entries, side, reached }
+        NearGrid { origin, cell, dims, inv_sub: SUB as f32 / cell, sub_dims, boxes, planes, plane_slack, margin, offsets, entries, side, reached, masks }
     }
 
     /// Distance within which every triangle is listed, m.
@@ -335,10 +354,12 @@ impl BodyDistance {
         }
         // No triangle reaches the sub-cell: none is within the margin of `p` (so neither is
         // the hint).
-        if grid.reached[c] >> f & 1 == 0 {
+        let bit = 1u64 << f;
+        if grid.reached[c] & bit == 0 {
             return Some(NearAnswer::Clear);
         }
-        let list = &grid.entries[grid.offsets[c] as usize..grid.offsets[c + 1] as usize];
+        let (a, b) = (grid.offsets[c] as usize, grid.offsets[c + 1] as usize);
+        let (list, masks) = (&grid.entries[a..b], &grid.masks[a..b]);
         let pv = Vec3::from_array(p);
         // Only triangles nearer than the margin matter: anything unlisted is farther. A hint
         // nearer than that bounds the closest from the start (and is then exact itself when
@@ -352,7 +373,11 @@ impl BodyDistance {
                 best = Some(slot);
             }
         }
-        for &slot in list {
+        for (&slot, &mask) in list.iter().zip(masks) {
+            // A triangle that cannot reach the sub-cell is farther than the margin.
+            if mask & bit == 0 {
+                continue;
+            }
             let b = &grid.boxes[slot as usize];
             let mut box_d2 = 0f32;
             for k in 0..3 {
@@ -493,6 +518,7 @@ mod tests {
         let grow = margin * (1.0 + 1e-5) + 1e-6;
         let mut rng = Rng(21);
         let mut clear = 0;
+        let (mut all_boxes, mut all_planes, mut each) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..300 {
             let mut corner = || std::array::from_fn::<f32, 3, _>(|k| base[k] + (rng.uniform() as f32 * 1.6 - 0.3) * cell);
             let mut t = [corner(), corner(), corner()];
@@ -504,7 +530,10 @@ mod tests {
             let (lo, hi) = triangle_box(&t);
             let boxes = [[lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]]];
             let planes = [triangle_plane(&t)];
-            let bits = reached_sub_cells(&[0], &boxes, &planes, base, cell / SUB as f32, grow);
+            let mut mask = [0u64];
+            let bits = reached_sub_cells(&[0], &boxes, &planes, base, cell / SUB as f32, grow, &mut mask);
+            assert_eq!(mask[0], bits);
+            (all_boxes.push(boxes[0]), all_planes.push(planes[0]), each.push(bits));
             clear += bits.count_zeros();
             for _ in 0..400 {
                 let u: [f32; 3] = std::array::from_fn(|_| rng.uniform() as f32 * 0.99999);
@@ -516,6 +545,14 @@ mod tests {
             }
         }
         assert!(clear > 300 * 64 / 4, "only {clear} bits clear");
+        // A list of all of them at once: each entry's own bits, and their union.
+        let list: Vec<u32> = (0..300).rev().collect();
+        let mut masks = vec![0u64; 300];
+        let union = reached_sub_cells(&list, &all_boxes, &all_planes, base, cell / SUB as f32, grow, &mut masks);
+        for (m, &slot) in masks.iter().zip(&list) {
+            assert_eq!(*m, each[slot as usize], "entry of slot {slot}");
+        }
+        assert_eq!(union, each.iter().fold(0, |u, b| u | b));
     }
 
     #[test]
