@@ -281,9 +281,10 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                     }
                     let s = match distance.closest_in_grid(y, hint) {
                         // No triangle within the margin (≥ the thickness): far enough out, when
-                        // the side is known or follows from the chained bound.
-                        Some(NearAnswer::Outside) => {
-                            known = Some(margin);
+                        // the side is known or follows from the chained bound. An outside bound
+                        // beyond the thickness also spares the next particles their queries.
+                        Some(NearAnswer::Outside(at_least)) => {
+                            known = Some(at_least);
                             break;
                         }
                         Some(NearAnswer::Clear) if chained > -margin => {

@@ -10,6 +10,10 @@
 //! out" or the exact closest point, so with `m` at least the thickness a particle costs a cell
 //! lookup and a few triangle tests, and building the grid costs no distance query at all.
 //!
+//! An empty outside cell also knows how many rings of empty cells surround it: a point in a
+//! cell with r such rings is at least the margin plus r − 1 cells from the body, which lets
+//! pushout skip the queries of the next particles out along a strand.
+//!
 //! A listed cell also keeps a bit per sub-cell (4×4×4 of them) saying whether any listed
 //! triangle may come within `m` of that sub-cell. Hair a few millimetres off the skin mostly
 //! lands in a sub-cell whose bit is clear, and is then answered without scanning the list.
@@ -18,9 +22,13 @@ use rayon::prelude::*;
 
 use super::{regular_distance2, slot_distance2, triangle_box, BodyDistance, ClosestPoint};
 
-/// A cell beyond the margin of every triangle, by side.
+/// A cell beyond the margin of every triangle, by side. After the build an outside cell holds
+/// its rings of empty cells instead, from 1 (`OUTSIDE`) to `MAX_RINGS`.
 const OUTSIDE: u8 = 1;
-const INSIDE: u8 = 2;
+const INSIDE: u8 = u8::MAX;
+
+/// Rings of empty cells counted around an outside cell, at most.
+const MAX_RINGS: u8 = 8;
 
 /// Sub-cells per cell along each axis: `SUB`³ = 64 bits per listed cell.
 const SUB: usize = 4;
@@ -48,7 +56,8 @@ pub struct NearGrid {
     offsets: Vec<u32>,
     /// Listed slots, in slot order per cell.
     entries: Vec<u32>,
-    /// Per cell with an empty list: `OUTSIDE` or `INSIDE`; 0 for listed cells.
+    /// Per cell: 0 when listed, `INSIDE`, or for an empty outside cell the Chebyshev distance
+    /// in cells to the nearest listed cell (its rings of empty cells, at most `MAX_RINGS`).
     side: Vec<u8>,
     /// Per cell: bit `x + SUB·(y + SUB·z)` set when a listed triangle may come within the
     /// margin of that sub-cell (0 for a cell with an empty list).
@@ -66,8 +75,9 @@ pub enum NearAnswer {
     /// No triangle is within the margin: the unsigned distance is at least the margin, side
     /// unknown.
     Clear,
-    /// At least the margin outside the body (an empty outside cell, or off the grid).
-    Outside,
+    /// At least this far outside the body, m (an empty outside cell, or off the grid): the
+    /// margin or more.
+    Outside(f32),
     /// At least the margin inside the body.
     Inside,
 }
@@ -192,6 +202,48 @@ fn flood_outside(side: &mut [u8], dims: [usize; 3]) {
     }
 }
 
+/// Per cell of a grid (`dims`, x fastest) whose cells are `listed` or not: the Chebyshev
+/// distance in cells to the nearest listed cell, at most `cap` (cells off the grid count as
+/// not listed). Separable: the distance along x first, then per axis the least over the line
+/// of max(|offset|, the distance so far).
+fn rings_to_listed(listed: &[bool], dims: [usize; 3], cap: u8) -> Vec<u8> {
+    let row = dims[0];
+    let mut d: Vec<u8> = vec![cap; listed.len()];
+    d.par_chunks_mut(row).zip(listed.par_chunks(row)).for_each(|(d, listed)| {
+        // Along x the input is 0 or `cap`, so two sweeps give the distance exactly.
+        let mut run = cap;
+        for (d, &l) in d.iter_mut().zip(listed) {
+            run = if l { 0 } else { run.saturating_add(1).min(cap) };
+            *d = run;
+        }
+        run = cap;
+        for (d, &l) in d.iter_mut().zip(listed).rev() {
+            run = if l { 0 } else { run.saturating_add(1).min(cap) };
+            *d = (*d).min(run);
+        }
+    });
+    // Along y, then z: whole rows at once, so the loops over x vectorize.
+    for k in 1..3 {
+        let (lines, stride) = (dims[k], if k == 1 { row } else { row * dims[1] });
+        let src = d.clone();
+        d.par_chunks_mut(lines * stride).zip(src.par_chunks(lines * stride)).for_each(|(out, src)| {
+            for i in 0..lines {
+                for off in 1..=cap as usize {
+                    for j in [i.wrapping_sub(off), i + off] {
+                        if j < lines {
+                            let (o, s) = (&mut out[i * stride..(i + 1) * stride], &src[j * stride..(j + 1) * stride]);
+                            for (o, &s) in o.iter_mut().zip(s) {
+                                *o = (*o).min(s.max(off as u8));
+                            }
+                        }
+                    }
+                }
+            }
+        });
+    }
+    d
+}
+
 impl NearGrid {
     /// The grid of `body`'s current pose: cells of about `cell` m (at most 256 along the
     /// longest axis), triangles listed within `margin` m.
@@ -293,6 +345,13 @@ impl NearGrid {
         // Empty cells reached from the border without crossing a listed cell are outside.
         let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
         flood_outside(&mut side, dims);
+        let listed: Vec<bool> = side.par_iter().map(|&s| s == 0).collect();
+        let rings = rings_to_listed(&listed, dims, MAX_RINGS);
+        side.par_iter_mut().zip(rings.par_iter()).for_each(|(s, &r)| {
+            if *s == OUTSIDE {
+                *s = r;
+            }
+        });
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         let sub_dims = dims.map(|d| (d * SUB) as f32);
@@ -346,11 +405,14 @@ impl BodyDistance {
     /// rejected by box.
     pub fn closest_in_grid(&self, p: [f32; 3], hint: Option<u32>) -> Option<NearAnswer> {
         let grid = self.near.as_ref()?;
-        let Some((c, f)) = grid.cell_of(p) else { return Some(NearAnswer::Outside) };
+        // Off the grid: more than the margin plus a cell beyond the body's box.
+        let Some((c, f)) = grid.cell_of(p) else { return Some(NearAnswer::Outside(grid.margin + grid.cell)) };
         match grid.side[c] {
-            OUTSIDE => return Some(NearAnswer::Outside),
+            0 => {}
             INSIDE => return Some(NearAnswer::Inside),
-            _ => {}
+            // Every point within r − 1 cells of p lies in an empty cell, so is at least the
+            // margin from every triangle.
+            rings => return Some(NearAnswer::Outside(grid.margin + (rings - 1) as f32 * grid.cell)),
         }
         // No triangle reaches the sub-cell: none is within the margin of `p` (so neither is
         // the hint).
@@ -428,9 +490,12 @@ mod tests {
         (v, t)
     }
 
-    fn check_against_the_bvh(d: &BodyDistance, margin: f32, seed: u64, count: usize) -> [usize; 4] {
+    /// Counts of Closest, Clear, Outside, Inside answers, and of Outside answers whose bound
+    /// is at least a cell beyond the margin.
+    fn check_against_the_bvh(d: &BodyDistance, margin: f32, seed: u64, count: usize) -> [usize; 5] {
         let mut rng = Rng(seed);
-        let mut seen = [0usize; 4];
+        let mut seen = [0usize; 5];
+        let cell = d.near_grid().unwrap().cell_size();
         for i in 0..count {
             let p = [
                 (rng.uniform() * 1.5 - 0.45) as f32,
@@ -457,9 +522,11 @@ mod tests {
                     seen[1] += 1;
                     assert!(truth.signed_distance.abs() >= margin * 0.9999, "clear but {truth:?}");
                 }
-                NearAnswer::Outside => {
+                NearAnswer::Outside(at_least) => {
                     seen[2] += 1;
-                    assert!(truth.signed_distance >= margin * 0.9999, "outside but {truth:?}");
+                    seen[4] += (at_least >= margin + cell) as usize;
+                    assert!(at_least >= margin, "outside by {at_least} < the margin");
+                    assert!(truth.signed_distance >= at_least * 0.9999, "outside by {at_least} but {truth:?}");
                 }
                 NearAnswer::Inside => {
                     seen[3] += 1;
@@ -553,6 +620,30 @@ mod tests {
             assert_eq!(*m, each[slot as usize], "entry of slot {slot}");
         }
         assert_eq!(union, each.iter().fold(0, |u, b| u | b));
+    }
+
+    #[test]
+    fn rings_are_the_chebyshev_distance_to_the_nearest_listed_cell() {
+        let dims = [9usize, 6, 7];
+        let n = dims[0] * dims[1] * dims[2];
+        let at = |c: usize| [c % dims[0], (c / dims[0]) % dims[1], c / (dims[0] * dims[1])];
+        let mut rng = Rng(4);
+        for round in 0..60 {
+            // From a single listed cell to nearly all listed, and none at all.
+            let density = [0.0, 0.004, 0.02, 0.1, 0.5, 0.95][round % 6];
+            let listed: Vec<bool> = (0..n).map(|_| rng.uniform() < density).collect();
+            let cap = [1u8, 3, 8][round % 3];
+            let got = rings_to_listed(&listed, dims, cap);
+            for c in 0..n {
+                let p = at(c);
+                let want = (0..n)
+                    .filter(|&m| listed[m])
+                    .map(|m| (0..3).map(|k| at(m)[k].abs_diff(p[k])).max().unwrap())
+                    .min()
+                    .map_or(cap, |d| d.min(cap as usize) as u8);
+                assert_eq!(got[c], want, "cell {p:?}, density {density}, cap {cap}");
+            }
+        }
     }
 
     #[test]
