@@ -110,6 +110,8 @@ fn dot3(a: &[DVec3], b: &[DVec3]) -> DVec3 {
 
 /// Rotation closest to `a`, refining the unit quaternion `q` (Müller et al. 2016):
 /// each step rotates q about the axis of Σ r_i × a_i, the torque that aligns R's columns with A's.
+/// The step is the Cayley rotation `(1, ω/2)` normalized, by 2·atan(|ω|/2) rather than |ω|:
+/// the same direction with no sine or cosine, and the same fixed point (zero torque).
 fn extract_rotation(a: &DMat3, mut q: DQuat, max_iterations: usize) -> DQuat {
     for _ in 0..max_iterations {
         let r = DMat3::from_quat(q);
@@ -120,7 +122,7 @@ fn extract_rotation(a: &DMat3, mut q: DQuat, max_iterations: usize) -> DQuat {
         if !(w >= 1e-9) {
             break;
         }
-        q = (DQuat::from_axis_angle(omega / w, w) * q).normalize();
+        q = (DQuat::from_xyzw(0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z, 1.0) * q).normalize();
     }
     q
 }
