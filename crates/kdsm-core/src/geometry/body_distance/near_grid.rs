@@ -368,6 +368,37 @@ impl NearGrid {
         self.cell
     }
 
+    /// The squared distance (m²) from `p` to the triangle in `slot` of `body` when it is below
+    /// `bound2`, else None; the triangle's box and plane are tried first, and reject most.
+    #[inline]
+    fn distance2_below(&self, body: &BodyDistance, p: [f32; 3], slot: u32, bound2: f32) -> Option<f32> {
+        let b = &self.boxes[slot as usize];
+        let mut box_d2 = 0f32;
+        for k in 0..3 {
+            let d = (b[k] - p[k]).max(p[k] - b[k + 3]).max(0.0);
+            box_d2 += d * d;
+        }
+        if box_d2 >= bound2 {
+            return None;
+        }
+        // The distance to the plane bounds the distance to the triangle, less the f32
+        // rounding of the dot product and the offset (a few ulps of the coordinates).
+        let q = &self.planes[slot as usize];
+        let h = (q[0] * p[0] + q[1] * p[1] + q[2] * p[2] - q[3]).abs() - self.plane_slack;
+        if h > 0.0 && h * h >= bound2 {
+            return None;
+        }
+        // A triangle with a plane passed the zero-area test that `slot_distance2` makes.
+        let t = &body.slot_positions[slot as usize];
+        let pv = Vec3::from_array(p);
+        let d2 = if no_plane(q) {
+            slot_distance2(pv, t)
+        } else {
+            regular_distance2(pv, Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]))
+        };
+        (d2 < bound2).then_some(d2)
+    }
+
     /// The cell holding `p` and the sub-cell within it, None off the grid.
     #[inline]
     fn cell_of(&self, p: [f32; 3]) -> Option<(usize, usize)> {
@@ -422,48 +453,23 @@ impl BodyDistance {
         }
         let (a, b) = (grid.offsets[c] as usize, grid.offsets[c + 1] as usize);
         let (list, masks) = (&grid.entries[a..b], &grid.masks[a..b]);
-        let pv = Vec3::from_array(p);
         // Only triangles nearer than the margin matter: anything unlisted is farther. A hint
         // nearer than that bounds the closest from the start (and is then exact itself when
         // nothing listed beats it: the closest is within the margin, so it is listed or the hint).
         let mut best_d2 = grid.margin * grid.margin;
         let mut best: Option<u32> = None;
         if let Some(&slot) = hint.and_then(|t| self.triangle_slot.get(t as usize)) {
-            let d2 = slot_distance2(pv, &self.slot_positions[slot as usize]);
-            if d2 < best_d2 {
+            if let Some(d2) = grid.distance2_below(self, p, slot, best_d2) {
                 best_d2 = d2;
                 best = Some(slot);
             }
         }
         for (&slot, &mask) in list.iter().zip(masks) {
             // A triangle that cannot reach the sub-cell is farther than the margin.
-            if mask & bit == 0 {
+            if mask & bit == 0 || Some(slot) == best {
                 continue;
             }
-            let b = &grid.boxes[slot as usize];
-            let mut box_d2 = 0f32;
-            for k in 0..3 {
-                let d = (b[k] - p[k]).max(p[k] - b[k + 3]).max(0.0);
-                box_d2 += d * d;
-            }
-            if box_d2 >= best_d2 || Some(slot) == best {
-                continue;
-            }
-            // The distance to the plane bounds the distance to the triangle, less the f32
-            // rounding of the dot product and the offset (a few ulps of the coordinates).
-            let q = &grid.planes[slot as usize];
-            let h = (q[0] * p[0] + q[1] * p[1] + q[2] * p[2] - q[3]).abs() - grid.plane_slack;
-            if h > 0.0 && h * h >= best_d2 {
-                continue;
-            }
-            // A triangle with a plane passed the zero-area test that `slot_distance2` makes.
-            let t = &self.slot_positions[slot as usize];
-            let d2 = if no_plane(q) {
-                slot_distance2(pv, t)
-            } else {
-                regular_distance2(pv, Vec3::from_array(t[0]), Vec3::from_array(t[1]), Vec3::from_array(t[2]))
-            };
-            if d2 < best_d2 {
+            if let Some(d2) = grid.distance2_below(self, p, slot, best_d2) {
                 best_d2 = d2;
                 best = Some(slot);
             }
