@@ -119,7 +119,9 @@ fn extract_rotation(a: &DMat3, mut q: DQuat, max_iterations: usize) -> DQuat {
         let alignment = r.x_axis.dot(a.x_axis) + r.y_axis.dot(a.y_axis) + r.z_axis.dot(a.z_axis);
         let omega = torque * (1.0 / (alignment.abs() + 1e-9));
         let w = omega.length();
-        if !(w >= 1e-9) {
+        // A step under a microradian moves a centimetre tet's targets by less than the f32
+        // rounding of its positions; q is refined again at the next iteration anyway.
+        if !(w >= 1e-6) {
             break;
         }
         q = (DQuat::from_xyzw(0.5 * omega.x, 0.5 * omega.y, 0.5 * omega.z, 1.0) * q).normalize();
