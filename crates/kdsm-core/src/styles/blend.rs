@@ -32,14 +32,21 @@ pub fn blended_target(
 ) -> ([f32; 3], f32, u32) {
     let (s, t) = ramp(knots, w);
     let a = &styles[s];
-    let xa = reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], a.bary[i]);
     if t == 0.0 {
-        return (xa, a.rest_lengths[i], a.tet[i]);
+        return (reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], a.bary[i]), a.rest_lengths[i], a.tet[i]);
     }
     let b = &styles[s + 1];
-    let xb = reconstruct_one(kdsm_vertices, tets[b.tet[i] as usize], b.bary[i]);
     let la = a.rest_lengths[i];
-    (super::lerp3(xa, xb, t), la + t * (b.rest_lengths[i] - la), if t < 0.5 { a.tet[i] } else { b.tet[i] })
+    let l = la + t * (b.rest_lengths[i] - la);
+    if a.tet[i] == b.tet[i] {
+        // One tet for both: reconstruction is linear in the weights, so blend those instead
+        // (the same point up to f32 rounding, for one tet's gathers instead of two).
+        let w = super::lerp3(a.bary[i], b.bary[i], t);
+        return (reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], w), l, a.tet[i]);
+    }
+    let xa = reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], a.bary[i]);
+    let xb = reconstruct_one(kdsm_vertices, tets[b.tet[i] as usize], b.bary[i]);
+    (super::lerp3(xa, xb, t), l, if t < 0.5 { a.tet[i] } else { b.tet[i] })
 }
 
 /// One frame of blendshape hair: `kdsm_vertices` #V by 3 (deformed KDSM), `tets` #T by 4,
