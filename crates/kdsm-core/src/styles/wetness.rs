@@ -49,6 +49,18 @@ impl Curve {
     }
 }
 
+/// The larger and the smaller of two numbers that are not NaN, as one instruction each
+/// (`f64::max` and `min` also order NaN, which costs more in a vector loop).
+#[inline(always)]
+fn larger(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
+}
+
+#[inline(always)]
+fn smaller(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
 /// e^x for x ≤ 0, within 1e-14 relative (about 3e-308 below x = −708), with no branch, so
 /// that a loop over it vectorizes (a libm call does not).
 #[inline(always)]
@@ -57,15 +69,18 @@ fn exp_nonpositive(x: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
     const LN2_HI: f64 = 0.693_147_180_369_123_8;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    let x = x.max(-708.0).min(0.0);
+    let x = smaller(larger(x, -708.0), 0.0);
     let t = x * std::f64::consts::LOG2_E + ROUND;
     let n = t - ROUND;
-    // e^x = 2^n e^r, |r| ≤ ln2 / 2: Taylor to degree 11 (remainder below 1e-14).
+    // e^x = 2^n e^r, |r| ≤ ln2 / 2: Taylor to degree 11 (remainder below 1e-14), summed
+    // in pairs by powers of r² (Estrin), a shorter dependency chain than Horner's.
     let r = x - n * LN2_HI - n * LN2_LO;
-    let mut p = 1.0 / 39_916_800.0;
-    for c in [1.0 / 3_628_800.0, 1.0 / 362_880.0, 1.0 / 40_320.0, 1.0 / 5_040.0, 1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
-        p = p * r + c;
-    }
+    let (r2, c) = (r * r, |k: f64| 1.0 / k);
+    let r4 = r2 * r2;
+    let pair = |a: f64, b: f64| a + b * r;
+    let low = pair(1.0, 1.0) + pair(0.5, c(6.0)) * r2 + (pair(c(24.0), c(120.0)) + pair(c(720.0), c(5_040.0)) * r2) * r4;
+    let high = pair(c(40_320.0), c(362_880.0)) + pair(c(3_628_800.0), c(39_916_800.0)) * r2;
+    let p = low + high * (r4 * r4);
     // 2^n from n's bits in t (the higher bits shift out).
     p * f64::from_bits(t.to_bits().wrapping_add(1023) << 52)
 }
@@ -120,7 +135,7 @@ impl AtTime {
     /// The water of a particle at `level` at time t.
     #[inline(always)]
     fn water(&self, level: f64) -> f64 {
-        (self.scale * (self.c_at_t - level)).max(0.0).min(1.0)
+        smaller(larger(self.scale * (self.c_at_t - level), 0.0), 1.0)
     }
 
     /// What ramp `r` takes off the water of a particle at `level` with speed `k` (finite, ≥ 0).
@@ -129,8 +144,8 @@ impl AtTime {
         // The times a = scale·C − scale·level crosses 0 and 1, within the ramp.
         let at_0 = r.t0 + (self.scale * level - r.a0) * r.per_a;
         let at_1 = at_0 + r.per_a;
-        let lo = at_0.min(at_1).max(r.t0).min(r.t1);
-        let hi = at_0.max(at_1).max(r.t0).min(r.t1);
+        let lo = smaller(larger(smaller(at_0, at_1), r.t0), r.t1);
+        let hi = smaller(larger(larger(at_0, at_1), r.t0), r.t1);
         let d = hi - lo;
         let x = k * d;
         // (1 − e^{−x})/x: its series where 1 − e^{−x} would cancel (relative error below 1e-13
@@ -183,7 +198,7 @@ impl AtTime {
             }
         }
         for i in 0..n {
-            out[i] = l[i].max(0.0).min(1.0) as f32;
+            out[i] = smaller(larger(l[i], 0.0), 1.0) as f32;
         }
     }
 }
