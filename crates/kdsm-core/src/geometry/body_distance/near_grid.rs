@@ -88,12 +88,13 @@ fn no_plane(q: &[f32; 4]) -> bool {
     q[..3] == [0.0; 3]
 }
 
-/// How far from a cell's centre (cell edge `size` m) a plane may pass and the triangle on it
-/// still come within the margin (grown by `grow`) of the cell: the grown margin plus the half
-/// diagonal, a hair more against rounding.
+/// How far from a cell's centre (cell edge `size` m) the plane `q` may pass and a triangle on
+/// it still come within the margin (grown by `grow`) of the cell: the grown margin plus the
+/// cell's half extent along the plane's normal, `size/2 · (|n_x| + |n_y| + |n_z|)` (at most
+/// the half diagonal, reached by a diagonal normal), a hair more against rounding.
 #[inline]
-fn plane_reach(size: f32, grow: f32) -> f32 {
-    grow + 0.5 * size * 3f32.sqrt() * (1.0 + 1e-5)
+fn plane_reach(q: &[f32; 4], size: f32, grow: f32) -> f32 {
+    grow + 0.5 * size * (q[0].abs() + q[1].abs() + q[2].abs()) * (1.0 + 1e-5)
 }
 
 /// Whether a triangle with plane `q` may come within the margin (grown by `grow`) of that
@@ -105,7 +106,7 @@ fn plane_reaches(q: &[f32; 4], lo: [f32; 3], size: f32, grow: f32) -> bool {
         return true;
     }
     let centre = Vec3::from_array(lo) + Vec3::splat(0.5 * size);
-    (Vec3::new(q[0], q[1], q[2]).dot(centre) - q[3]).abs() <= plane_reach(size, grow)
+    (Vec3::new(q[0], q[1], q[2]).dot(centre) - q[3]).abs() <= plane_reach(q, size, grow)
 }
 
 /// The sub-cells (of edge `sub` m, `SUB`³ of them from the corner `base`) that each triangle
@@ -116,10 +117,10 @@ fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base
     let inv_sub = 1.0 / sub;
     // `as` truncates towards zero and saturates negatives to 0: the floor, clamped below.
     let to_sub = |x: f32| ((x * inv_sub) as usize).min(SUB - 1);
-    let reach = plane_reach(sub, grow);
     let mut all = 0u64;
     for (&slot, mask) in list.iter().zip(masks.iter_mut()) {
         let (b, q) = (&boxes[slot as usize], &planes[slot as usize]);
+        let reach = plane_reach(q, sub, grow);
         let mut bits = 0u64;
         let s0: [usize; 3] = std::array::from_fn(|k| to_sub(b[k] - grow - base[k]));
         let s1: [usize; 3] = std::array::from_fn(|k| to_sub(b[k + 3] + grow - base[k]));
