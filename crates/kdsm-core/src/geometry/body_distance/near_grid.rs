@@ -330,29 +330,35 @@ impl NearGrid {
             slab_masks.push(head);
             rest = tail;
         }
-        reached.par_chunks_mut(slab).zip(slab_masks.into_par_iter()).enumerate().for_each(|(z, (cells, mask))| {
-            let base = offsets[z * slab] as usize;
-            for y in 0..dims[1] {
-                for x in 0..dims[0] {
-                    let c = x + dims[0] * (y + dims[1] * z);
-                    let (a, b) = (offsets[c] as usize, offsets[c + 1] as usize);
-                    if a < b {
-                        cells[x + dims[0] * y] =
-                            reached_sub_cells(&entries[a..b], &boxes, &planes, corner([x, y, z]), sub, grow, &mut mask[a - base..b - base]);
+        let sub_cells = || {
+            reached.par_chunks_mut(slab).zip(slab_masks.into_par_iter()).enumerate().for_each(|(z, (cells, mask))| {
+                let base = offsets[z * slab] as usize;
+                for y in 0..dims[1] {
+                    for x in 0..dims[0] {
+                        let c = x + dims[0] * (y + dims[1] * z);
+                        let (a, b) = (offsets[c] as usize, offsets[c + 1] as usize);
+                        if a < b {
+                            cells[x + dims[0] * y] =
+                                reached_sub_cells(&entries[a..b], &boxes, &planes, corner([x, y, z]), sub, grow, &mut mask[a - base..b - base]);
+                        }
                     }
                 }
-            }
-        });
-        // Empty cells reached from the border without crossing a listed cell are outside.
-        let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
-        flood_outside(&mut side, dims);
-        let listed: Vec<bool> = side.par_iter().map(|&s| s == 0).collect();
-        let rings = rings_to_listed(&listed, dims, MAX_RINGS);
-        side.par_iter_mut().zip(rings.par_iter()).for_each(|(s, &r)| {
-            if *s == OUTSIDE {
-                *s = r;
-            }
-        });
+            })
+        };
+        // Empty cells reached from the border without crossing a listed cell are outside, and
+        // know their rings of empty cells. Beside the sub-cell bits: the fill is sequential.
+        let sides = || {
+            let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
+            let listed: Vec<bool> = side.par_iter().map(|&s| s == 0).collect();
+            let (_, rings) = rayon::join(|| flood_outside(&mut side, dims), || rings_to_listed(&listed, dims, MAX_RINGS));
+            side.par_iter_mut().zip(rings.par_iter()).for_each(|(s, &r)| {
+                if *s == OUTSIDE {
+                    *s = r;
+                }
+            });
+            side
+        };
+        let ((), side) = rayon::join(sub_cells, sides);
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         let sub_dims = dims.map(|d| (d * SUB) as f32);
