@@ -3,7 +3,8 @@ sagged, matted), per stage, at dry, mid and wet frames, with the exact pushout (
 deformed body mesh) and the paper's KDSM pushout (the body's distance at the KDSM vertices),
 the latter's penetration of the exact body measured on every 7th particle; plus the one-off
 cost of making and binding the styles. Every stage writes into buffers kept from frame to
-frame (`out=`), as `kdsm run` does; `--fresh` allocates new outputs every frame instead.
+frame (`out=`), as `kdsm run` does, their pages faulted in before the first timed frame (as
+they are after a run's first frame); `--fresh` allocates new outputs every frame instead.
 
     python benchmarks/styles.py [--scale 1.0] [--frames 0,36,71] [--fresh]
 """
@@ -50,6 +51,11 @@ def main() -> None:
     buf = None if a.fresh else {
         "wetness": np.zeros(p, np.float32), "hair": np.zeros((p, 3), np.float32), "hair_k": np.zeros((p, 3), np.float32),
         "primvars": {"colour": np.zeros((p, 3), np.float32), **{k: np.zeros(p, np.float32) for k in ("specular", "roughness", "widths")}}}
+    if buf is not None:
+        # Fault the buffers' pages in now (np.zeros leaves them untouched): a run's buffers are
+        # warm after its first frame, and each frame timed here stands for any frame of the shot.
+        for arr in [buf["wetness"], buf["hair"], buf["hair_k"], *buf["primvars"].values()]:
+            arr.fill(0)
     get = (lambda k: None) if buf is None else buf.get
     for f in frames:
         t = {}
