@@ -294,6 +294,11 @@ mod tests {
         for t in [0.0, 0.5, 1.2, 2.0, 3.5] {
             let mut out = vec![-1f32; p];
             lagged_wetness(&water, 2.5, &level, &speed, t, &mut out);
+            // The portable lanes give what the dispatched run (AVX2 where the CPU has it) gives.
+            let at = AtTime::new(&water, 2.5, t);
+            let mut lanes = vec![-1f32; RUN];
+            at.lagged_run_lanes(&level[..RUN], &speed[..RUN], &mut lanes);
+            assert_eq!(&lanes[..], &out[..RUN], "t {t}: portable lanes against the dispatched run");
             for i in 0..p {
                 let want = lagged(&water, 2.5, level[i] as f64, speed[i] as f64, t).clamp(0.0, 1.0) as f32;
                 assert_eq!(out[i], want, "t {t} particle {i} (level {}, speed {})", level[i], speed[i]);
