@@ -264,6 +264,12 @@ impl InversionRepair {
     /// positions and a report. Deterministic: bit-identical for any thread count.
     pub fn repair(&self, skinned: &[[f32; 3]]) -> (Vec<[f32; 3]>, RepairReport) {
         assert_eq!(skinned.len(), self.vertex_count, "skinned: expected {} vertices", self.vertex_count);
+        // On a pool thread, each of the hundreds of small parallel passes is a cheap fork on
+        // its deque; called from outside the pool, each would be a hand-off to it and back.
+        rayon::scope(|_| self.relax(skinned))
+    }
+
+    fn relax(&self, skinned: &[[f32; 3]]) -> (Vec<[f32; 3]>, RepairReport) {
         let inverted_before = count_inverted(skinned, &self.tets);
         let mut x: Vec<DVec3> = skinned.par_iter().map(|&p| dv(p)).collect();
         let mut xf: Vec<DVec3> = self.free.iter().map(|&v| x[v as usize]).collect();
