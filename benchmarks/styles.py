@@ -48,14 +48,14 @@ def main() -> None:
     reports = []
     sample = np.arange(0, groom.particle_count, 7)
     p = groom.particle_count
+    # np.full writes every page now (np.zeros would leave them to fault in during frame 0): a
+    # run's buffers are warm after its first frame, and each frame timed here stands for any.
+    def warm(shape):
+        return np.full(shape, 0.0, np.float32)
+
     buf = None if a.fresh else {
-        "wetness": np.zeros(p, np.float32), "hair": np.zeros((p, 3), np.float32), "hair_k": np.zeros((p, 3), np.float32),
-        "primvars": {"colour": np.zeros((p, 3), np.float32), **{k: np.zeros(p, np.float32) for k in ("specular", "roughness", "widths")}}}
-    if buf is not None:
-        # Fault the buffers' pages in now (np.zeros leaves them untouched): a run's buffers are
-        # warm after its first frame, and each frame timed here stands for any frame of the shot.
-        for arr in [buf["wetness"], buf["hair"], buf["hair_k"], *buf["primvars"].values()]:
-            arr.fill(0)
+        "wetness": warm(p), "hair": warm((p, 3)), "hair_k": warm((p, 3)),
+        "primvars": {"colour": warm((p, 3)), **{k: warm(p) for k in ("specular", "roughness", "widths")}}}
     get = (lambda k: None) if buf is None else buf.get
     for f in frames:
         t = {}

@@ -61,6 +61,12 @@ fn smaller(a: f64, b: f64) -> f64 {
     if a < b { a } else { b }
 }
 
+/// `x` held to `[lo, hi]` (none of them NaN).
+#[inline(always)]
+fn clamped(x: f64, lo: f64, hi: f64) -> f64 {
+    smaller(larger(x, lo), hi)
+}
+
 /// e^x for x ≤ 0, within 1e-14 relative (about 3e-308 below x = −708), with no branch, so
 /// that a loop over it vectorizes (a libm call does not).
 #[inline(always)]
@@ -69,7 +75,7 @@ fn exp_nonpositive(x: f64) -> f64 {
     const ROUND: f64 = 6_755_399_441_055_744.0;
     const LN2_HI: f64 = 0.693_147_180_369_123_8;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    let x = smaller(larger(x, -708.0), 0.0);
+    let x = clamped(x, -708.0, 0.0);
     let t = x * std::f64::consts::LOG2_E + ROUND;
     let n = t - ROUND;
     // e^x = 2^n e^r, |r| ≤ ln2 / 2: Taylor to degree 11 (remainder below 1e-14), summed
@@ -135,7 +141,7 @@ impl AtTime {
     /// The water of a particle at `level` at time t.
     #[inline(always)]
     fn water(&self, level: f64) -> f64 {
-        smaller(larger(self.scale * (self.c_at_t - level), 0.0), 1.0)
+        clamped(self.scale * (self.c_at_t - level), 0.0, 1.0)
     }
 
     /// What ramp `r` takes off the water of a particle at `level` with speed `k` (finite, ≥ 0).
@@ -144,8 +150,8 @@ impl AtTime {
         // The times a = scale·C − scale·level crosses 0 and 1, within the ramp.
         let at_0 = r.t0 + (self.scale * level - r.a0) * r.per_a;
         let at_1 = at_0 + r.per_a;
-        let lo = smaller(larger(smaller(at_0, at_1), r.t0), r.t1);
-        let hi = smaller(larger(larger(at_0, at_1), r.t0), r.t1);
+        let lo = clamped(smaller(at_0, at_1), r.t0, r.t1);
+        let hi = clamped(larger(at_0, at_1), r.t0, r.t1);
         let d = hi - lo;
         let x = k * d;
         // (1 − e^{−x})/x: its series where 1 − e^{−x} would cancel (relative error below 1e-13
@@ -166,13 +172,15 @@ impl AtTime {
     }
 
     /// [`AtTime::lagged`] over a run of particles (at most `RUN`), with AVX2's four lanes
-    /// where the CPU has them (the same operations, so the same answers, as two lanes).
-    fn lagged_run(&self, level: &[f32], speed: &[f32], out: &mut [f32]) {
+    /// when `avx2` ([`has_avx2`]; the same operations, so the same answers, as two lanes).
+    fn lagged_run(&self, avx2: bool, level: &[f32], speed: &[f32], out: &mut [f32]) {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2, checked just above.
+        if avx2 {
+            // SAFETY: `avx2` says the CPU has AVX2 (`has_avx2`).
             return unsafe { self.lagged_run_avx2(level, speed, out) };
         }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = avx2;
         self.lagged_run_lanes(level, speed, out)
     }
 
@@ -198,9 +206,17 @@ impl AtTime {
             }
         }
         for i in 0..n {
-            out[i] = smaller(larger(l[i], 0.0), 1.0) as f32;
+            out[i] = clamped(l[i], 0.0, 1.0) as f32;
         }
     }
+}
+
+/// Whether this CPU runs AVX2 code.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
 }
 
 /// Particles per run of [`AtTime::lagged_run`].
@@ -227,8 +243,9 @@ pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t
     assert_eq!(level.len(), out.len(), "one level per particle");
     assert_eq!(speed.len(), out.len(), "one speed per particle");
     let at = AtTime::new(curve, scale as f64, t);
+    let avx2 = has_avx2();
     out.par_chunks_mut(RUN).zip(level.par_chunks(RUN).zip(speed.par_chunks(RUN))).with_min_len(16).for_each(|(o, (lv, k))| {
-        at.lagged_run(lv, k, o);
+        at.lagged_run(avx2, lv, k, o);
     });
 }
 
