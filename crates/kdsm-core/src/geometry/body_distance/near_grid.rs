@@ -76,7 +76,7 @@ pub enum NearAnswer {
     /// unknown.
     Clear,
     /// At least this far outside the body, m (an empty outside cell, or off the grid): the
-    /// margin or more.
+    /// margin or more, plus how deep the point lies in its cube of empty cells.
     Outside(f32),
     /// At least the margin inside the body.
     Inside,
@@ -406,11 +406,13 @@ impl NearGrid {
         (d2 < bound2).then_some(d2)
     }
 
-    /// The cell holding `p` and the sub-cell within it, None off the grid.
+    /// The cell holding `p`, the sub-cell within it, and how deep `p` lies in its cell (the
+    /// distance to the cell's nearest face, in sub-cells); None off the grid.
     #[inline]
-    fn cell_of(&self, p: [f32; 3]) -> Option<(usize, usize)> {
+    fn cell_of(&self, p: [f32; 3]) -> Option<(usize, usize, f32)> {
         let mut idx = [0usize; 3];
         let mut sub = [0usize; 3];
+        let mut depth = f32::INFINITY;
         for k in 0..3 {
             // In sub-cell units: the integer part is the sub-cell along k, a SUB-th of it the cell.
             let u = (p[k] - self.origin[k]) * self.inv_sub;
@@ -420,8 +422,10 @@ impl NearGrid {
             let s = u as u32 as usize;
             idx[k] = s / SUB;
             sub[k] = s % SUB;
+            let x = u - (idx[k] * SUB) as f32;
+            depth = depth.min(x.min(SUB as f32 - x));
         }
-        Some((idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]), sub[0] + SUB * (sub[1] + SUB * sub[2])))
+        Some((idx[0] + self.dims[0] * (idx[1] + self.dims[1] * idx[2]), sub[0] + SUB * (sub[1] + SUB * sub[2]), depth))
     }
 }
 
@@ -444,13 +448,18 @@ impl BodyDistance {
     pub fn closest_in_grid(&self, p: [f32; 3], hint: Option<u32>) -> Option<NearAnswer> {
         let grid = self.near.as_ref()?;
         // Off the grid: more than the margin plus a cell beyond the body's box.
-        let Some((c, f)) = grid.cell_of(p) else { return Some(NearAnswer::Outside(grid.margin + grid.cell)) };
+        let Some((c, f, depth)) = grid.cell_of(p) else { return Some(NearAnswer::Outside(grid.margin + grid.cell)) };
         match grid.side[c] {
             0 => {}
             INSIDE => return Some(NearAnswer::Inside),
-            // Every point within r − 1 cells of p lies in an empty cell, so is at least the
-            // margin from every triangle.
-            rings => return Some(NearAnswer::Outside(grid.margin + (rings - 1) as f32 * grid.cell)),
+            // The cube of cells within r − 1 of p's is empty: every triangle is more than the
+            // margin from it, so at least the margin plus p's depth in the cube from p. The
+            // depth gives up a thousandth of a sub-cell to rounding (the margin's own
+            // allowance covers the lookup's).
+            rings => {
+                let depth = (rings - 1) as f32 * SUB as f32 + (depth - 1e-3).max(0.0);
+                return Some(NearAnswer::Outside(grid.margin + depth * grid.cell / SUB as f32));
+            }
         }
         // No triangle reaches the sub-cell: none is within the margin of `p` (so neither is
         // the hint).
@@ -503,11 +512,12 @@ mod tests {
         (v, t)
     }
 
-    /// Counts of Closest, Clear, Outside, Inside answers, and of Outside answers whose bound
-    /// is at least a cell beyond the margin.
-    fn check_against_the_bvh(d: &BodyDistance, margin: f32, seed: u64, count: usize) -> [usize; 5] {
+    /// Counts of Closest, Clear, Outside, Inside answers, of Outside answers whose bound is at
+    /// least a cell beyond the margin, and of those between (from the point's depth in its
+    /// cell of one ring).
+    fn check_against_the_bvh(d: &BodyDistance, margin: f32, seed: u64, count: usize) -> [usize; 6] {
         let mut rng = Rng(seed);
-        let mut seen = [0usize; 5];
+        let mut seen = [0usize; 6];
         let cell = d.near_grid().unwrap().cell_size();
         for i in 0..count {
             let p = [
@@ -538,6 +548,7 @@ mod tests {
                 NearAnswer::Outside(at_least) => {
                     seen[2] += 1;
                     seen[4] += (at_least >= margin + cell) as usize;
+                    seen[5] += (at_least > margin * 1.001 && at_least < margin + cell) as usize;
                     assert!(at_least >= margin, "outside by {at_least} < the margin");
                     assert!(truth.signed_distance >= at_least * 0.9999, "outside by {at_least} but {truth:?}");
                 }
