@@ -1,6 +1,8 @@
 //! Embedding: each hair particle's tet and barycentric weights in the reference KDSM.
 use rayon::prelude::*;
 
+use glam::{Vec3, Vec4};
+
 use crate::geometry::tet::interpolate;
 use crate::geometry::tet_locator::TetLocator;
 
@@ -47,9 +49,46 @@ pub fn reconstruct_one(vertices: &[[f32; 3]], t: [u32; 4], w: [f32; 3]) -> [f32;
     interpolate(vertices[t[0] as usize], vertices[t[1] as usize], vertices[t[2] as usize], vertices[t[3] as usize], w)
 }
 
+/// A deformed tet mesh's corners gathered tet by tet (each corner x, y, z, 0), for the
+/// per-frame reconstruction of millions of particles: one read of a tet's row instead of its
+/// four vertex indices and then the four vertices, and the weighted sum in lanes.
+#[derive(Clone, Debug)]
+pub struct TetCorners(Vec<[Vec4; 4]>);
+
+impl TetCorners {
+    /// The corners of `tets` (#T by 4) in `vertices` (#V by 3, m); panics on an index out of
+    /// range.
+    pub fn new(vertices: &[[f32; 3]], tets: &[[u32; 4]]) -> TetCorners {
+        TetCorners(tets.par_iter().with_min_len(1024).map(|t| t.map(|i| Vec3::from_array(vertices[i as usize]).extend(0.0))).collect())
+    }
+
+    /// `reconstruct_one` of weights `w` in tet `t`, bit for bit (the same products and sums,
+    /// coordinate by coordinate).
+    #[inline]
+    pub fn point(&self, t: u32, w: [f32; 3]) -> [f32; 3] {
+        let [a, b, c, d] = &self.0[t as usize];
+        let w3 = 1.0 - w[0] - w[1] - w[2];
+        (*a * w[0] + *b * w[1] + *c * w[2] + *d * w3).truncate().to_array()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn gathered_corners_reconstruct_bit_for_bit() {
+        let v: Vec<[f32; 3]> = (0..8).map(|i| [0.3 + (i & 1) as f32 * 1.7, -2.1 + ((i >> 1) & 1) as f32 * 0.9, 4.0 + ((i >> 2) & 1) as f32 * 1.3]).collect();
+        let t = vec![[0, 1, 2, 4], [1, 3, 2, 7], [1, 4, 5, 7], [2, 7, 6, 4], [1, 2, 4, 7]];
+        let corners = TetCorners::new(&v, &t);
+        for i in 0..2000 {
+            let f = i as f32;
+            // Inside and outside (extrapolated) weights.
+            let w = [(f * 0.618).fract() * 1.6 - 0.3, (f * 0.414).fract() - 0.1, (f * 0.732).fract() * 0.8];
+            let k = i % t.len();
+            assert_eq!(corners.point(k as u32, w), reconstruct_one(&v, t[k], w), "tet {k}, weights {w:?}");
+        }
+    }
 
     #[test]
     fn embed_then_reconstruct_returns_the_points() {

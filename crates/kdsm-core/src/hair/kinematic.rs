@@ -10,7 +10,7 @@
 //! reach the outside on that sphere where the surface allows it.
 use rayon::prelude::*;
 
-use super::embedding::reconstruct_one;
+use super::embedding::TetCorners;
 use crate::geometry::body_distance::{BodyDistance, NearAnswer};
 use super::kdsm_distance::KdsmDistance;
 
@@ -90,9 +90,10 @@ pub fn kinematic_step(
     params: &KinematicParams,
     out: &mut [[f32; 3]],
 ) -> KinematicReport {
+    let corners = TetCorners::new(kdsm_vertices, tets);
     let target = |i: usize| {
         let t = strands.tet[i];
-        (reconstruct_one(kdsm_vertices, tets[t as usize], strands.bary[i]), strands.rest_lengths[i], t)
+        (corners.point(t, strands.bary[i]), strands.rest_lengths[i], t)
     };
     kinematic_sweep(strands.strand_offsets, roots, body, params, &target, out)
 }

@@ -4,7 +4,7 @@
 //! kinematic sweep (`hair::kinematic::kinematic_sweep`): root on the body, blended rest
 //! lengths restored root to tip, pushout of the body.
 use super::ramp::ramp;
-use crate::hair::embedding::reconstruct_one;
+use crate::hair::embedding::TetCorners;
 use crate::hair::kinematic::{kinematic_sweep, KinematicParams, KinematicReport, Pushout};
 
 /// One style's per-particle data (all #P, the dry groom's particle order).
@@ -19,21 +19,14 @@ pub struct StyleEmbedding<'a> {
 }
 
 /// The blended target of particle `i`, its blended rest length (m) and the KDSM tet it is
-/// reconstructed in (that of the style it is nearer on the ramp): exactly style s's when the ramp puts all
-/// the weight on s.
+/// reconstructed in (that of the style it is nearer on the ramp), `corners` the deformed
+/// KDSM's: exactly style s's when the ramp puts all the weight on s.
 #[inline]
-pub fn blended_target(
-    kdsm_vertices: &[[f32; 3]],
-    tets: &[[u32; 4]],
-    styles: &[StyleEmbedding],
-    knots: &[f32],
-    w: f32,
-    i: usize,
-) -> ([f32; 3], f32, u32) {
+pub fn blended_target(corners: &TetCorners, styles: &[StyleEmbedding], knots: &[f32], w: f32, i: usize) -> ([f32; 3], f32, u32) {
     let (s, t) = ramp(knots, w);
     let a = &styles[s];
     if t == 0.0 {
-        return (reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], a.bary[i]), a.rest_lengths[i], a.tet[i]);
+        return (corners.point(a.tet[i], a.bary[i]), a.rest_lengths[i], a.tet[i]);
     }
     let b = &styles[s + 1];
     let la = a.rest_lengths[i];
@@ -42,10 +35,10 @@ pub fn blended_target(
         // One tet for both: reconstruction is linear in the weights, so blend those instead
         // (the same point up to f32 rounding, for one tet's gathers instead of two).
         let w = super::lerp3(a.bary[i], b.bary[i], t);
-        return (reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], w), l, a.tet[i]);
+        return (corners.point(a.tet[i], w), l, a.tet[i]);
     }
-    let xa = reconstruct_one(kdsm_vertices, tets[a.tet[i] as usize], a.bary[i]);
-    let xb = reconstruct_one(kdsm_vertices, tets[b.tet[i] as usize], b.bary[i]);
+    let xa = corners.point(a.tet[i], a.bary[i]);
+    let xb = corners.point(b.tet[i], b.bary[i]);
     (super::lerp3(xa, xb, t), l, if t < 0.5 { a.tet[i] } else { b.tet[i] })
 }
 
@@ -73,7 +66,8 @@ pub fn blend_step(
     for s in styles {
         assert!(s.tet.len() == p && s.bary.len() == p && s.rest_lengths.len() == p, "style arrays are #P");
     }
-    let target = |i: usize| blended_target(kdsm_vertices, tets, styles, knots, wetness[i], i);
+    let corners = TetCorners::new(kdsm_vertices, tets);
+    let target = |i: usize| blended_target(&corners, styles, knots, wetness[i], i);
     kinematic_sweep(strand_offsets, roots, body, params, &target, out)
 }
 
