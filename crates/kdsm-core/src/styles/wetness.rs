@@ -145,13 +145,25 @@ impl AtTime {
     }
 
     /// What ramp `r` takes off the water of a particle at `level` with speed `k` (finite, ≥ 0).
+    /// When, within ramp `r`, the water of a particle at `level` moves: from the time
+    /// a = scale·C − scale·level crosses 0 or 1 to the time it crosses the other, clamped to the
+    /// ramp (an empty interval when it does not move).
     #[inline(always)]
-    fn lag_of(&self, r: &Ramp, level: f64, k: f64) -> f64 {
-        // The times a = scale·C − scale·level crosses 0 and 1, within the ramp.
+    fn moving(&self, r: &Ramp, level: f64) -> (f64, f64) {
         let at_0 = r.t0 + (self.scale * level - r.a0) * r.per_a;
         let at_1 = at_0 + r.per_a;
-        let lo = clamped(smaller(at_0, at_1), r.t0, r.t1);
-        let hi = clamped(larger(at_0, at_1), r.t0, r.t1);
+        (clamped(smaller(at_0, at_1), r.t0, r.t1), clamped(larger(at_0, at_1), r.t0, r.t1))
+    }
+
+    #[inline(always)]
+    fn lag_of(&self, r: &Ramp, level: f64, k: f64) -> f64 {
+        let (lo, hi) = self.moving(r, level);
+        self.lag_over(r, lo, hi, k)
+    }
+
+    /// The lag term of ramp `r` for a particle whose water moves over [lo, hi] (`moving`).
+    #[inline(always)]
+    fn lag_over(&self, r: &Ramp, lo: f64, hi: f64, k: f64) -> f64 {
         let d = hi - lo;
         let x = k * d;
         // (1 − e^{−x})/x: its series where 1 − e^{−x} would cancel (relative error below 1e-13
@@ -201,8 +213,20 @@ impl AtTime {
             l[i] = self.water(lv[i]);
         }
         for r in &self.ramps {
+            // A ramp that moves no particle's water in the run (water below them all, or
+            // above their bands throughout) adds exactly zero to each: skip its exponentials.
+            // (NaN counts as moving.)
+            let (mut lo, mut hi) = ([0f64; RUN], [0f64; RUN]);
+            let mut moves = false;
             for i in 0..n {
-                l[i] -= lags[i] * self.lag_of(r, lv[i], k[i]);
+                (lo[i], hi[i]) = self.moving(r, lv[i]);
+                moves |= !(hi[i] <= lo[i]);
+            }
+            if !moves {
+                continue;
+            }
+            for i in 0..n {
+                l[i] -= lags[i] * self.lag_over(r, lo[i], hi[i], k[i]);
             }
         }
         for i in 0..n {
@@ -320,6 +344,27 @@ mod tests {
                 let want = lagged(&water, 2.5, level[i] as f64, speed[i] as f64, t).clamp(0.0, 1.0) as f32;
                 assert_eq!(out[i], want, "t {t} particle {i} (level {}, speed {})", level[i], speed[i]);
             }
+        }
+    }
+
+    #[test]
+    fn runs_the_water_does_not_move_match_the_closed_form() {
+        // Sorted levels, so that whole runs lie above the water (never wet), below it (wet
+        // throughout a ramp) or in its band: a run whose water does not move skips the ramp.
+        let water = Curve { times: vec![0.0, 1.0, 2.0], values: vec![-0.2, 0.6, 1.3] };
+        let p = 6 * RUN + 5;
+        let level: Vec<f32> = (0..p).map(|i| -0.5 + 2.5 * i as f32 / p as f32).collect();
+        let speed: Vec<f32> = (0..p).map(|i| [0.7, 3.0, f32::INFINITY, 0.0][i % 4]).collect();
+        for t in [0.5, 1.0, 1.7, 3.0] {
+            let mut out = vec![-1f32; p];
+            lagged_wetness(&water, 4.0, &level, &speed, t, &mut out);
+            for i in 0..p {
+                let want = lagged(&water, 4.0, level[i] as f64, speed[i] as f64, t).clamp(0.0, 1.0) as f32;
+                assert_eq!(out[i], want, "t {t} particle {i} (level {}, speed {})", level[i], speed[i]);
+            }
+            // Some runs dry and some wet throughout.
+            assert!(out[p - RUN..].iter().all(|&w| w == 0.0), "t {t}: the top run is dry");
+            assert!(t < 1.0 || out[..RUN].iter().all(|&w| w > 0.0), "t {t}: the bottom run is wet");
         }
     }
 
