@@ -1,7 +1,6 @@
 //! Embedding: each hair particle's tet and barycentric weights in the reference KDSM.
-use rayon::prelude::*;
-
 use glam::{Vec3, Vec4};
+use rayon::prelude::*;
 
 use crate::geometry::tet::interpolate;
 use crate::geometry::tet_locator::TetLocator;

@@ -33,7 +33,7 @@ pub fn blended_target(corners: &TetCorners, styles: &[StyleEmbedding], knots: &[
     let l = la + t * (b.rest_lengths[i] - la);
     if a.tet[i] == b.tet[i] {
         // One tet for both: reconstruction is linear in the weights, so blend those instead
-        // (the same point up to f32 rounding, for one tet's gathers instead of two).
+        // (the same point up to f32 rounding, for one reconstruction instead of two).
         let w = super::lerp3(a.bary[i], b.bary[i], t);
         return (corners.point(a.tet[i], w), l, a.tet[i]);
     }

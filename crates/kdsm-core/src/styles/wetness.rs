@@ -144,7 +144,6 @@ impl AtTime {
         clamped(self.scale * (self.c_at_t - level), 0.0, 1.0)
     }
 
-    /// What ramp `r` takes off the water of a particle at `level` with speed `k` (finite, ≥ 0).
     /// When, within ramp `r`, the water of a particle at `level` moves: from the time
     /// a = scale·C − scale·level crosses 0 or 1 to the time it crosses the other, clamped to the
     /// ramp (an empty interval when it does not move).
@@ -155,6 +154,7 @@ impl AtTime {
         (clamped(smaller(at_0, at_1), r.t0, r.t1), clamped(larger(at_0, at_1), r.t0, r.t1))
     }
 
+    /// What ramp `r` takes off the water of a particle at `level` with speed `k` (finite, ≥ 0).
     #[inline(always)]
     fn lag_of(&self, r: &Ramp, level: f64, k: f64) -> f64 {
         let (lo, hi) = self.moving(r, level);

@@ -11,8 +11,9 @@
 //! lookup and a few triangle tests, and building the grid costs no distance query at all.
 //!
 //! An empty outside cell also knows how many rings of empty cells surround it: a point in a
-//! cell with r such rings is at least the margin plus r − 1 cells from the body, which lets
-//! pushout skip the queries of the next particles out along a strand.
+//! cell with r such rings is at least the margin plus r − 1 cells, plus its own depth in its
+//! cell, from the body, which lets pushout skip the queries of the next particles out along a
+//! strand.
 //!
 //! A listed cell also keeps a bit per sub-cell (4×4×4 of them) saying whether any listed
 //! triangle may come within `m` of that sub-cell. Hair a few millimetres off the skin mostly
