@@ -35,8 +35,11 @@ const MAX_RINGS: u8 = 8;
 const SUB: usize = 4;
 const _: () = assert!(SUB == 4, "reached_sub_cells tests a row of 4 sub-cells at once");
 
+/// Chunks of z-slabs the grid is built in, about (a few per thread, for balance).
+const BUILD_CHUNKS: usize = 32;
+
 /// The near grid of one body pose (lists hold BVH leaf slots).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct NearGrid {
     origin: [f32; 3],
     cell: f32,
@@ -250,6 +253,11 @@ impl NearGrid {
     /// The grid of `body`'s current pose: cells of about `cell` m (at most 256 along the
     /// longest axis), triangles listed within `margin` m.
     pub(super) fn new(body: &BodyDistance, margin: f32, cell: f32) -> NearGrid {
+        NearGrid::build(body, margin, cell, BUILD_CHUNKS)
+    }
+
+    /// [`NearGrid::new`] built in about `chunks` chunks of z-slabs (the same grid for any count).
+    fn build(body: &BodyDistance, margin: f32, cell: f32, chunks: usize) -> NearGrid {
         let margin = margin.max(0.0);
         // Per slot: the box and plane of its triangle, for the cells it goes into and for the
         // queries' cheap rejects.
@@ -277,80 +285,56 @@ impl NearGrid {
         let corner = |c: [usize; 3]| -> [f32; 3] { std::array::from_fn(|k| origin[k] + c[k] as f32 * cell) };
         // f32 rounding: list a triangle a hair beyond the margin rather than miss one inside it.
         let grow = margin * (1.0 + 1e-5) + 1e-6 * extent;
-        // Per slot, the cells its margin box touches and whose centre is within reach of its
-        // plane.
-        let per_slot: Vec<Vec<u32>> = boxes
+        // Built in chunks of whole z-slabs of cells, in parallel: a chunk goes through the slots
+        // in slot order and keeps the (cell, slot) pairs in its cells, so every cell's list
+        // comes out in slot order however the slabs are chunked.
+        let slab = dims[0] * dims[1];
+        let chunk_slabs = dims[2].div_ceil(chunks.max(1)).max(1);
+        let chunks: Vec<std::ops::Range<usize>> =
+            (0..dims[2]).step_by(chunk_slabs).map(|z| z..(z + chunk_slabs).min(dims[2])).collect();
+        // Per slot, the cells its margin box touches (lowest and highest along each axis).
+        let slot_cells: Vec<[[usize; 3]; 2]> = boxes
             .par_iter()
-            .zip(planes.par_iter())
-            .with_min_len(256)
-            .map(|(b, q)| {
-                let c0: [usize; 3] = std::array::from_fn(|k| to_cell(b[k] - grow, k));
-                let c1: [usize; 3] = std::array::from_fn(|k| to_cell(b[k + 3] + grow, k));
-                let mut cells = Vec::new();
-                for z in c0[2]..=c1[2] {
-                    for y in c0[1]..=c1[1] {
-                        for x in c0[0]..=c1[0] {
-                            if plane_reaches(q, corner([x, y, z]), cell, grow) {
-                                cells.push((x + dims[0] * (y + dims[1] * z)) as u32);
+            .map(|b| [std::array::from_fn(|k| to_cell(b[k] - grow, k)), std::array::from_fn(|k| to_cell(b[k + 3] + grow, k))])
+            .collect();
+        let mut offsets = vec![0u32; n + 1];
+        // Per chunk, the pairs of cells (from the chunk's first) and slots, in slot order, of
+        // the cells within a slot's margin box whose centre is within reach of its plane; each
+        // cell's count into `offsets`.
+        let pairs: Vec<Vec<(u32, u32)>> = offsets[..n]
+            .par_chunks_mut(chunk_slabs * slab)
+            .zip(chunks.par_iter())
+            .map(|(counts, zs)| {
+                let mut pairs = Vec::new();
+                for (slot, ([c0, c1], q)) in slot_cells.iter().zip(&planes).enumerate() {
+                    for z in c0[2].max(zs.start)..=c1[2].min(zs.end - 1) {
+                        for y in c0[1]..=c1[1] {
+                            for x in c0[0]..=c1[0] {
+                                if plane_reaches(q, corner([x, y, z]), cell, grow) {
+                                    let c = x + dims[0] * (y + dims[1] * (z - zs.start));
+                                    counts[c] += 1;
+                                    pairs.push((c as u32, slot as u32));
+                                }
                             }
                         }
                     }
                 }
-                cells
+                pairs
             })
             .collect();
-        let mut offsets = vec![0u32; n + 1];
-        for cells in &per_slot {
-            for &c in cells {
-                offsets[c as usize + 1] += 1;
-            }
+        let mut bases = Vec::with_capacity(pairs.len() + 1);
+        bases.push(0usize);
+        for p in &pairs {
+            bases.push(bases.last().unwrap() + p.len());
         }
-        for i in 0..n {
-            offsets[i + 1] += offsets[i];
-        }
-        let mut fill = offsets.clone();
-        let mut entries = vec![0u32; offsets[n] as usize];
-        for (slot, cells) in per_slot.iter().enumerate() {
-            for &c in cells {
-                entries[fill[c as usize] as usize] = slot as u32;
-                fill[c as usize] += 1;
-            }
-        }
-        drop(fill);
-        drop(per_slot);
-        // Per listed cell and entry, the sub-cells its triangles may reach; slab by slab of
-        // cells, whose entries are contiguous.
-        let sub = cell / SUB as f32;
-        let slab = dims[0] * dims[1];
-        let mut reached = vec![0u64; n];
-        let mut masks = vec![0u64; entries.len()];
-        let mut slab_masks = Vec::with_capacity(dims[2]);
-        let mut rest = masks.as_mut_slice();
-        for z in 0..dims[2] {
-            let (head, tail) = rest.split_at_mut((offsets[(z + 1) * slab] - offsets[z * slab]) as usize);
-            slab_masks.push(head);
-            rest = tail;
-        }
-        let sub_cells = || {
-            reached.par_chunks_mut(slab).zip(slab_masks.into_par_iter()).enumerate().for_each(|(z, (cells, mask))| {
-                let base = offsets[z * slab] as usize;
-                for y in 0..dims[1] {
-                    for x in 0..dims[0] {
-                        let c = x + dims[0] * (y + dims[1] * z);
-                        let (a, b) = (offsets[c] as usize, offsets[c + 1] as usize);
-                        if a < b {
-                            cells[x + dims[0] * y] =
-                                reached_sub_cells(&entries[a..b], &boxes, &planes, corner([x, y, z]), sub, grow, &mut mask[a - base..b - base]);
-                        }
-                    }
-                }
-            })
-        };
+        let total = *bases.last().unwrap();
+        offsets[n] = total as u32;
         // Empty cells reached from the border without crossing a listed cell are outside, and
-        // know their rings of empty cells. Beside the sub-cell bits: the fill is sequential.
+        // know their rings of empty cells: beside the lists and their sub-cell bits (the fill
+        // is sequential).
+        let listed: Vec<bool> = offsets[..n].par_iter().map(|&count| count > 0).collect();
         let sides = || {
-            let mut side: Vec<u8> = (0..n).into_par_iter().map(|c| if offsets[c] == offsets[c + 1] { INSIDE } else { 0 }).collect();
-            let listed: Vec<bool> = side.par_iter().map(|&s| s == 0).collect();
+            let mut side: Vec<u8> = listed.par_iter().map(|&l| if l { 0 } else { INSIDE }).collect();
             let (_, rings) = rayon::join(|| flood_outside(&mut side, dims), || rings_to_listed(&listed, dims, MAX_RINGS));
             side.par_iter_mut().zip(rings.par_iter()).for_each(|(s, &r)| {
                 if *s == OUTSIDE {
@@ -359,7 +343,54 @@ impl NearGrid {
             });
             side
         };
-        let ((), side) = rayon::join(sub_cells, sides);
+        // Per chunk: its cells' offsets from their counts, its lists, and per listed cell and
+        // entry the sub-cells its triangles may reach.
+        let sub = cell / SUB as f32;
+        let mut entries = vec![0u32; total];
+        let mut reached = vec![0u64; n];
+        let mut masks = vec![0u64; total];
+        let lists = || {
+            let (mut entry_chunks, mut mask_chunks) = (Vec::with_capacity(pairs.len()), Vec::with_capacity(pairs.len()));
+            let (mut e_rest, mut m_rest) = (entries.as_mut_slice(), masks.as_mut_slice());
+            for p in &pairs {
+                let (e, et) = e_rest.split_at_mut(p.len());
+                let (m, mt) = m_rest.split_at_mut(p.len());
+                entry_chunks.push(e);
+                mask_chunks.push(m);
+                (e_rest, m_rest) = (et, mt);
+            }
+            offsets[..n]
+                .par_chunks_mut(chunk_slabs * slab)
+                .zip(reached.par_chunks_mut(chunk_slabs * slab))
+                .zip(entry_chunks.into_par_iter().zip(mask_chunks.into_par_iter()))
+                .zip(pairs.par_iter().zip(chunks.par_iter()).zip(bases.par_iter()))
+                .for_each(|(((offsets, reached), (entries, masks)), ((pairs, zs), &base))| {
+                    // Counts to offsets within the chunk's entries.
+                    let mut at = 0u32;
+                    for o in offsets.iter_mut() {
+                        let count = *o;
+                        *o = at;
+                        at += count;
+                    }
+                    let mut fill = offsets.to_vec();
+                    for &(c, slot) in pairs {
+                        entries[fill[c as usize] as usize] = slot;
+                        fill[c as usize] += 1;
+                    }
+                    for (c, (r, (&a, &b))) in reached.iter_mut().zip(offsets.iter().zip(&fill)).enumerate() {
+                        let (a, b) = (a as usize, b as usize);
+                        if a < b {
+                            let g = c + zs.start * slab;
+                            let at = [g % dims[0], (g / dims[0]) % dims[1], g / slab];
+                            *r = reached_sub_cells(&entries[a..b], &boxes, &planes, corner(at), sub, grow, &mut masks[a..b]);
+                        }
+                    }
+                    for o in offsets.iter_mut() {
+                        *o += base as u32;
+                    }
+                })
+        };
+        let ((), side) = rayon::join(lists, sides);
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         let sub_dims = dims.map(|d| (d * SUB) as f32);
@@ -582,6 +613,19 @@ mod tests {
                 assert!((c.signed_distance - truth.signed_distance).abs() <= 1e-6);
             } else {
                 assert!(truth.signed_distance.abs() >= 0.005 * 0.9999);
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_is_the_same_however_it_is_chunked() {
+        let (v, t) = two_spheres();
+        let d = BodyDistance::new(&v, &t);
+        for (margin, cell) in [(0.01f32, 0.02f32), (0.004, 0.01), (0.03, 0.007)] {
+            let one = NearGrid::build(&d, margin, cell, 1);
+            assert!(one.dims[2] > 20 && one.entries.len() > 1000, "{:?} {}", one.dims, one.entries.len());
+            for chunks in [2, 7, BUILD_CHUNKS, 10_000] {
+                assert!(NearGrid::build(&d, margin, cell, chunks) == one, "margin {margin} cell {cell}: {chunks} chunks");
             }
         }
     }
