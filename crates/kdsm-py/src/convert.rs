@@ -20,6 +20,7 @@ use std::borrow::Cow;
 use std::ops::Deref;
 
 use numpy::ndarray::Dimension;
+use rayon::prelude::*;
 use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyReadonlyArrayDyn, PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -236,8 +237,15 @@ pub fn check_count(name: &str, got: usize, want: usize, what: &str) -> PyResult<
 /// checks so that they agree on what is in range.
 fn first_out_of_range(items: &[u32], bound: usize) -> Option<(usize, u32)> {
     // A maximum vectorizes where a search does not (these run on every frame's style
-    // embeddings: tens of millions of indices); search only when something is out of range.
-    if items.iter().copied().max().is_none_or(|m| (m as usize) < bound) {
+    // embeddings: tens of millions of indices, so in parallel chunks when that many); search
+    // only when something is out of range.
+    const CHUNK: usize = 1 << 16;
+    let max = if items.len() > 4 * CHUNK {
+        items.par_chunks(CHUNK).map(|c| c.iter().copied().max().unwrap_or(0)).max()
+    } else {
+        items.iter().copied().max()
+    };
+    if max.is_none_or(|m| (m as usize) < bound) {
         return None;
     }
     items.iter().enumerate().find(|(_, &x)| x as usize >= bound).map(|(at, &x)| (at, x))
