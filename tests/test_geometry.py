@@ -92,6 +92,12 @@ def test_bad_arguments_raise_value_error():
         core.winding_numbers(v, bad, np.zeros((1, 3), np.float32))
     with pytest.raises(ValueError, match="tets"):
         core.tet_quality(v, np.zeros((2, 3), np.uint32))
+    # Enough triangles for the check to run in parallel chunks: the first bad one is named.
+    many = np.tile(t, (400_000 // len(t) + 1, 1))
+    many[300_001, 2] = len(v) + 7
+    many[390_000, 0] = len(v)
+    with pytest.raises(ValueError, match=rf"triangles: index {len(v) + 7} in row 300001 is out of range for {len(v)} vertices"):
+        core.winding_numbers(v, many, np.zeros((1, 3), np.float32))
 
 
 def test_tet_quality_regular():
