@@ -10,8 +10,10 @@
 //! out" or the exact closest point, so with `m` at least the thickness a particle costs a cell
 //! lookup and a few triangle tests, and building the grid costs no distance query at all.
 //!
-//! An empty outside cell also knows how many rings of empty cells surround it: a point in a
-//! cell with r such rings is at least the margin plus r − 1 cells, plus its own depth in its
+//! An empty outside cell also knows how far it is from every sub-cell a triangle may come
+//! within `m` of: r − 1 cells for a cell with r rings of empty cells around it, and for a cell
+//! next to a listed one, how many sub-cells lie between it and its neighbours' reached
+//! sub-cells. A point in it is at least the margin plus that gap, plus its own depth in its
 //! cell, from the body, which lets pushout skip the queries of the next particles out along a
 //! strand.
 //!
@@ -24,7 +26,8 @@ use rayon::prelude::*;
 use super::{regular_distance2, slot_distance2, triangle_box, BodyDistance, ClosestPoint};
 
 /// A cell beyond the margin of every triangle, by side. After the build an outside cell holds
-/// its rings of empty cells instead, from 1 (`OUTSIDE`) to `MAX_RINGS`.
+/// 1 + its gap instead: the Chebyshev distance in sub-cells from the cell to the nearest
+/// sub-cell a triangle may reach, 0 (`OUTSIDE`) to (`MAX_RINGS` − 1)·`SUB`.
 const OUTSIDE: u8 = 1;
 const INSIDE: u8 = u8::MAX;
 
@@ -60,8 +63,8 @@ pub struct NearGrid {
     offsets: Vec<u32>,
     /// Listed slots, in slot order per cell.
     entries: Vec<u32>,
-    /// Per cell: 0 when listed, `INSIDE`, or for an empty outside cell the Chebyshev distance
-    /// in cells to the nearest listed cell (its rings of empty cells, at most `MAX_RINGS`).
+    /// Per cell: 0 when listed, `INSIDE`, or for an empty outside cell 1 + its gap in sub-cells
+    /// to the nearest reached sub-cell (see `OUTSIDE`).
     side: Vec<u8>,
     /// Per cell: bit `x + SUB·(y + SUB·z)` set when a listed triangle may come within the
     /// margin of that sub-cell (0 for a cell with an empty list).
@@ -249,6 +252,66 @@ fn rings_to_listed(listed: &[bool], dims: [usize; 3], cap: u8) -> Vec<u8> {
     d
 }
 
+/// Per neighbour offset (dx, dy, dz) ∈ {−1, 0, 1}³ (index (dx+1) + 3(dy+1) + 9(dz+1)) and
+/// gap k < SUB: the sub-cells of that neighbour within a Chebyshev distance of k sub-cells of
+/// the centre cell (along an axis the neighbour is offset on, its sub-cells 0..SUB are 0..SUB
+/// sub-cells away on the near side; along the others, none).
+fn gap_masks() -> [[u64; SUB]; 27] {
+    let mut masks = [[0u64; SUB]; 27];
+    for (d, m) in masks.iter_mut().enumerate() {
+        let off = [d % 3, (d / 3) % 3, d / 9].map(|o| o as i32 - 1);
+        for bit in 0..SUB * SUB * SUB {
+            let at = [bit % SUB, (bit / SUB) % SUB, bit / (SUB * SUB)];
+            let gap = (0..3)
+                .map(|k| match off[k] {
+                    1 => at[k],
+                    -1 => SUB - 1 - at[k],
+                    _ => 0,
+                })
+                .max()
+                .unwrap();
+            for (k, mk) in m.iter_mut().enumerate() {
+                if gap <= k {
+                    *mk |= 1 << bit;
+                }
+            }
+        }
+    }
+    masks
+}
+
+/// For every outside cell of `side` next to a listed cell (`OUTSIDE`: a gap of 0), its gap in
+/// sub-cells to the nearest sub-cell `reached` (#cells) by its neighbours' triangles, at most
+/// `SUB` (the cells beyond the neighbours are that far).
+fn next_to_listed_gaps(side: &mut [u8], reached: &[u64], dims: [usize; 3]) {
+    let masks = gap_masks();
+    let slab = dims[0] * dims[1];
+    side.par_chunks_mut(slab).enumerate().for_each(|(z, plane)| {
+        let span = |c: usize, k: usize| c.saturating_sub(1)..(c + 2).min(dims[k]);
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                if plane[x + dims[0] * y] != OUTSIDE {
+                    continue;
+                }
+                let mut gap = SUB;
+                for nz in span(z, 2) {
+                    for ny in span(y, 1) {
+                        let row = dims[0] * (ny + dims[1] * nz);
+                        for nx in span(x, 0) {
+                            let m = reached[row + nx];
+                            if m != 0 {
+                                let d = (nx + 1 - x) + 3 * (ny + 1 - y) + 9 * (nz + 1 - z);
+                                gap = gap.min(masks[d].iter().position(|&mk| m & mk != 0).unwrap_or(SUB));
+                            }
+                        }
+                    }
+                }
+                plane[x + dims[0] * y] = 1 + gap as u8;
+            }
+        }
+    });
+}
+
 impl NearGrid {
     /// The grid of `body`'s current pose: cells of about `cell` m (at most 256 along the
     /// longest axis), triangles listed within `margin` m.
@@ -336,9 +399,11 @@ impl NearGrid {
         let sides = || {
             let mut side: Vec<u8> = listed.par_iter().map(|&l| if l { 0 } else { INSIDE }).collect();
             let (_, rings) = rayon::join(|| flood_outside(&mut side, dims), || rings_to_listed(&listed, dims, MAX_RINGS));
+            // r rings: the listed cells, and so the reached sub-cells, are (r − 1)·SUB sub-cells
+            // away or more (cells next to a listed one are refined below).
             side.par_iter_mut().zip(rings.par_iter()).for_each(|(s, &r)| {
                 if *s == OUTSIDE {
-                    *s = r;
+                    *s = 1 + (r - 1) * SUB as u8;
                 }
             });
             side
@@ -390,7 +455,8 @@ impl NearGrid {
                     }
                 })
         };
-        let ((), side) = rayon::join(lists, sides);
+        let ((), mut side) = rayon::join(lists, sides);
+        next_to_listed_gaps(&mut side, &reached, dims);
         let reach = (0..3).map(|k| lo[k].abs().max(hi[k].abs())).fold(0f32, f32::max) + pad;
         let plane_slack = 8.0 * f32::EPSILON * reach;
         let sub_dims = dims.map(|d| (d * SUB) as f32);
@@ -484,12 +550,12 @@ impl BodyDistance {
         match grid.side[c] {
             0 => {}
             INSIDE => return Some(NearAnswer::Inside),
-            // The cube of cells within r − 1 of p's is empty: every triangle is more than the
-            // margin from it, so at least the margin plus p's depth in the cube from p. The
+            // The cell grown by its gap holds no reached sub-cell: every triangle is more than
+            // the margin from it, so at least the margin plus p's depth in it from p. The
             // depth gives up a thousandth of a sub-cell to rounding (the margin's own
             // allowance covers the lookup's).
-            rings => {
-                let depth = (rings - 1) as f32 * SUB as f32 + (depth - 1e-3).max(0.0);
+            gap => {
+                let depth = (gap - 1) as f32 + (depth - 1e-3).max(0.0);
                 return Some(NearAnswer::Outside(grid.margin + depth * grid.cell / SUB as f32));
             }
         }
@@ -601,6 +667,11 @@ mod tests {
             d.build_near_grid(margin, cell);
             let seen = check_against_the_bvh(&d, margin, 11, 20000);
             assert!(seen.iter().all(|&s| s > 100), "margin {margin} cell {cell}: {seen:?}");
+            // Cells next to a listed one whose neighbours' reached sub-cells keep a gap: the
+            // bounds checked above include theirs.
+            let side = &d.near_grid().unwrap().side;
+            let gapped = side.iter().filter(|&&s| (2..=1 + SUB as u8).contains(&s)).count();
+            assert!(gapped > 50, "margin {margin} cell {cell}: {gapped} cells next to a listed one with a gap");
         }
         // Points right at the surface, where the closest answer is the one that matters.
         d.build_near_grid(0.005, 0.01);
