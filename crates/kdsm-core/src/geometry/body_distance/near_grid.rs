@@ -135,16 +135,21 @@ fn reached_sub_cells(list: &[u32], boxes: &[[f32; 6]], planes: &[[f32; 4]], base
         let h0 = (0..3).map(|k| q[k] * (base[k] + (s0[k] as f32 + 0.5) * sub)).sum::<f32>() - q[3];
         let step = [q[0] * sub, q[1] * sub, q[2] * sub];
         // Per row along x, the sub-cells the box touches whose centre is within reach of the
-        // plane (all of them for a zero-area triangle, which has no plane).
-        let flat = no_plane(q);
+        // plane (all of them for a zero-area triangle, which has no plane). The heights of a
+        // row's SUB = 4 centres at once, stepped from row to row (the few ulps that adds are
+        // far inside the reach's allowance for rounding).
+        let reach = Vec4::splat(if no_plane(q) { f32::INFINITY } else { reach });
         let in_box = ((1u64 << (s1[0] + 1)) - 1) & !((1u64 << s0[0]) - 1);
+        let (dy, dz) = (Vec4::splat(step[1]), Vec4::splat(step[2]));
+        let mut plane_z = Vec4::splat(h0) + (Vec4::new(0.0, 1.0, 2.0, 3.0) - Vec4::splat(s0[0] as f32)) * step[0];
         for z in s0[2]..=s1[2] {
+            let mut h = plane_z;
             for y in s0[1]..=s1[1] {
-                let h = h0 + (z - s0[2]) as f32 * step[2] + (y - s0[1]) as f32 * step[1] - s0[0] as f32 * step[0];
-                // The SUB = 4 centres of the row at once.
-                let row = (Vec4::splat(h) + Vec4::new(0.0, 1.0, 2.0, 3.0) * step[0]).abs().cmple(Vec4::splat(reach)).bitmask() as u64;
-                bits |= (if flat { in_box } else { row & in_box }) << (SUB * (y + SUB * z));
+                let row = h.abs().cmple(reach).bitmask() as u64;
+                bits |= (row & in_box) << (SUB * (y + SUB * z));
+                h += dy;
             }
+            plane_z += dz;
         }
         *mask = bits;
         all |= bits;
