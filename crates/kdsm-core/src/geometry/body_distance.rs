@@ -252,7 +252,20 @@ const EMPTY_BOX: ([f32; 3], [f32; 3]) = ([f32::INFINITY; 3], [f32::NEG_INFINITY;
 
 /// Recursive median split along the longest axis of the centroid bounds; appends the
 /// subtree's nodes in depth-first order (so children always follow their parent).
-fn build_node(nodes: &mut Vec<Node>, slots: &mut [u32], first: usize, centroids: &[[f32; 3]], boxes: &[([f32; 3], [f32; 3])]) {
+/// Nodes of the subtree over `n` triangles: one, or one above the two halves.
+fn node_count(n: usize) -> usize {
+    if n <= LEAF_SIZE { 1 } else { 1 + node_count(n / 2) + node_count(n - n / 2) }
+}
+
+/// Triangles below which a subtree is built on one thread.
+const PARALLEL_SUBTREE: usize = 4096;
+
+/// Builds the subtree over `slots` (slot indices from `first`) into `nodes`, exactly
+/// `node_count(slots.len())` of them, the first being node `at` of the tree: the node, then
+/// its left subtree, then its right. Each subtree's size follows from its triangle count
+/// alone, so both halves are built at once into their own places, and the tree is the same as
+/// a sequential build's.
+fn build_node(nodes: &mut [Node], slots: &mut [u32], first: usize, at: usize, centroids: &[[f32; 3]], boxes: &[([f32; 3], [f32; 3])]) {
     let mut bounds = EMPTY_BOX;
     let mut cbounds = EMPTY_BOX;
     for &s in slots.iter() {
@@ -260,8 +273,7 @@ fn build_node(nodes: &mut Vec<Node>, slots: &mut [u32], first: usize, centroids:
         let c = centroids[s as usize];
         cbounds = union(cbounds, (c, c));
     }
-    let me = nodes.len();
-    nodes.push(Node { min: bounds.0, index: first as u32, max: bounds.1, count: slots.len() as u32 });
+    nodes[0] = Node { min: bounds.0, index: first as u32, max: bounds.1, count: slots.len() as u32 };
     if slots.len() <= LEAF_SIZE {
         return;
     }
@@ -271,11 +283,20 @@ fn build_node(nodes: &mut Vec<Node>, slots: &mut [u32], first: usize, centroids:
     slots.select_nth_unstable_by(mid, |&i, &j| {
         centroids[i as usize][axis].total_cmp(&centroids[j as usize][axis]).then(i.cmp(&j))
     });
-    nodes[me].count = 0;
+    let on_left = node_count(mid);
+    nodes[0].count = 0;
+    nodes[0].index = (at + 1 + on_left) as u32;
+    let parallel = slots.len() >= PARALLEL_SUBTREE;
     let (left, right) = slots.split_at_mut(mid);
-    build_node(nodes, left, first, centroids, boxes);
-    nodes[me].index = nodes.len() as u32;
-    build_node(nodes, right, first + mid, centroids, boxes);
+    let (left_nodes, right_nodes) = nodes[1..].split_at_mut(on_left);
+    let mut build_left = || build_node(left_nodes, left, first, at + 1, centroids, boxes);
+    let mut build_right = || build_node(right_nodes, right, first + mid, at + 1 + on_left, centroids, boxes);
+    if parallel {
+        rayon::join(build_left, build_right);
+    } else {
+        build_left();
+        build_right();
+    }
 }
 
 /// Unit face normals, edge pseudonormals (sum of the adjacent face normals, i.e. each
@@ -351,9 +372,11 @@ impl BodyDistance {
         let centroids: Vec<[f32; 3]> =
             boxes.iter().map(|(lo, hi)| [0, 1, 2].map(|k| 0.5 * (lo[k] + hi[k]))).collect();
         let mut slot_triangle: Vec<u32> = (0..triangles.len() as u32).collect();
-        let mut nodes = Vec::with_capacity(2 * triangles.len() / LEAF_SIZE + 2);
+        let mut nodes = Vec::new();
         if !triangles.is_empty() {
-            build_node(&mut nodes, &mut slot_triangle, 0, &centroids, &boxes);
+            let empty = Node { min: EMPTY_BOX.0, index: 0, max: EMPTY_BOX.1, count: 0 };
+            nodes = vec![empty; node_count(triangles.len())];
+            build_node(&mut nodes, &mut slot_triangle, 0, 0, &centroids, &boxes);
         }
         let slot_positions = slot_triangle.iter().map(|&t| corners[t as usize]).collect();
         let mut triangle_slot = vec![0u32; triangles.len()];
@@ -792,6 +815,36 @@ pub(crate) mod tests {
         };
         let (a, b) = (run(1), run(2));
         assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    #[test]
+    fn the_bvh_is_the_same_on_any_thread_count_and_well_formed() {
+        // Enough triangles for the halves of the top levels to be built in parallel.
+        let (v, t) = icosphere(1.0, 5);
+        assert!(t.len() >= 4 * PARALLEL_SUBTREE);
+        let build = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| BodyDistance::new(&v, &t));
+        let (one, two) = (build(1), build(2));
+        assert_eq!(one.slot_triangle, two.slot_triangle);
+        assert_eq!(one.nodes.len(), node_count(t.len()));
+        for (a, b) in one.nodes.iter().zip(&two.nodes) {
+            assert_eq!((a.min, a.max, a.index, a.count), (b.min, b.max, b.index, b.count));
+        }
+        // Preorder: each inner node's left child is the next node, its right child at `index`,
+        // and the leaves below it hold its slots, in order.
+        fn check(nodes: &[Node], at: usize, first: usize) -> usize {
+            let n = nodes[at];
+            if n.count > 0 {
+                assert_eq!(n.index as usize, first);
+                return n.count as usize;
+            }
+            let left = check(nodes, at + 1, first);
+            assert_eq!(n.index as usize, at + 1 + node_count(left));
+            left + check(nodes, n.index as usize, first + left)
+        }
+        assert_eq!(check(&one.nodes, 0, 0), t.len());
+        let mut seen = one.slot_triangle.clone();
+        seen.sort_unstable();
+        assert!(seen.iter().enumerate().all(|(i, &s)| s as usize == i));
     }
 
     #[test]
