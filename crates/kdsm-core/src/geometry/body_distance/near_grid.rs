@@ -793,11 +793,11 @@ mod tests {
 
     #[test]
     fn the_outside_is_what_empty_cells_connect_to_the_border() {
-        // Random walls (listed cells) in a small grid, against a plain breadth-first fill.
-        let dims = [7usize, 5, 6];
-        let n = dims[0] * dims[1] * dims[2];
+        // Random walls (listed cells) in small grids, against a plain breadth-first fill.
         let mut rng = Rng(9);
-        for _ in 0..200 {
+        for round in 0..300 {
+            let dims = [[7usize, 5, 6], [1, 4, 3], [13, 9, 8]][round % 3];
+            let n = dims[0] * dims[1] * dims[2];
             let side: Vec<u8> = (0..n).map(|_| if rng.uniform() < 0.45 { 0 } else { INSIDE }).collect();
             let mut got = side.clone();
             flood_outside(&mut got, dims);
