@@ -5,8 +5,10 @@ the latter's penetration of the exact body measured on every 7th particle; plus 
 cost of making and binding the styles. Every stage writes into buffers kept from frame to
 frame (`out=`), as `kdsm run` does, their pages faulted in before the first timed frame (as
 they are after a run's first frame); `--fresh` allocates new outputs every frame instead.
+Each frame is run `--repeat` times (default 3) and each stage's seconds are the median of
+those runs, so that one slow moment of a shared machine does not make a frame's figure.
 
-    python benchmarks/styles.py [--scale 1.0] [--frames 0,36,71] [--fresh]
+    python benchmarks/styles.py [--scale 1.0] [--frames 0,36,71] [--repeat 3] [--fresh]
 """
 from __future__ import annotations
 
@@ -29,7 +31,10 @@ def main() -> None:
     ap.add_argument("--frames", default="0,36,71")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--fresh", action="store_true", help="new output arrays every frame (no out= buffers)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per frame; each stage's median is reported")
     a = ap.parse_args()
+    if a.repeat < 1:
+        sys.exit("styles.py: --repeat must be at least 1")
     frames = [int(f) for f in a.frames.split(",")]
     t0 = time.perf_counter()
     spec = scenes.build("bear-blendshape", scale=a.scale)
@@ -57,7 +62,7 @@ def main() -> None:
         "wetness": warm(p), "hair": warm((p, 3)), "hair_k": warm((p, 3)),
         "primvars": {"colour": warm((p, 3)), **{k: warm(p) for k in ("specular", "roughness", "widths")}}}
     get = (lambda k: None) if buf is None else buf.get
-    for f in frames:
+    def run_frame(f):
         t = {}
         s = time.perf_counter(); bv = kdsm.skin_body(body, f); t["skin_body"] = time.perf_counter() - s
         s = time.perf_counter(); sk = kdsm.skin_kdsm(km, body, f); t["skin_kdsm"] = time.perf_counter() - s
@@ -70,6 +75,15 @@ def main() -> None:
                                          out=get("hair_k"))
         t["blend_kdsm_pushout"] = time.perf_counter() - s
         s = time.perf_counter(); run.styles.attributes(w, groom, out=get("primvars")); t["attributes"] = time.perf_counter() - s
+        return t, bv, w, hair, rep, hair_k
+
+    for f in frames:
+        times = []
+        for _ in range(a.repeat):
+            # Only the last run's outputs are kept (with --fresh each run's are new arrays).
+            ti, bv, w, hair, rep, hair_k = run_frame(f)
+            times.append(ti)
+        t = {k: statistics.median(x[k] for x in times) for k in times[0]}
         common = t["skin_body"] + t["skin_kdsm"] + t["wetness"] + t["attributes"]
         t["total"] = common + t["blend"]
         t["total_kdsm_pushout"] = common + t["blend_kdsm_pushout"]
@@ -79,7 +93,7 @@ def main() -> None:
             rows[k].append(v)
         reports.append({"frame": f, "mean_wetness": float(w.mean()), "seconds": dict(t), **rep})
     out = {
-        "scene": "bear-blendshape", "scale": a.scale, "buffers": not a.fresh, "particles": groom.particle_count, "strands": groom.strand_count,
+        "scene": "bear-blendshape", "scale": a.scale, "buffers": not a.fresh, "repeat": a.repeat, "particles": groom.particle_count, "strands": groom.strand_count,
         "styles": run.styles.names(), "cores": os.cpu_count(),
         "setup_s": {"scene": t_scene, "build_kdsm": t_build, "make_and_bind_styles": t_styles},
         "per_frame_s": {k: statistics.median(v) for k, v in rows.items()},
@@ -90,9 +104,9 @@ def main() -> None:
         return
     print(f"bear-blendshape --scale {a.scale}: {groom.particle_count:,} particles, {groom.strand_count:,} strands, "
           f"styles {', '.join(run.styles.names())}, {os.cpu_count()} cores, "
-          f"{'new outputs every frame' if a.fresh else 'outputs into per-frame buffers'}")
+          f"{'new outputs every frame' if a.fresh else 'outputs into per-frame buffers'}, each frame run {a.repeat} times")
     print(f"  setup: scene {t_scene:.1f} s, KDSM {t_build:.1f} s, make + bind styles {t_styles:.1f} s")
-    print("  seconds per frame (median over frames " + a.frames + "):")
+    print("  seconds per frame (median over frames " + a.frames + " of each stage's median over the runs):")
     for k, v in out["per_frame_s"].items():
         print(f"    {k:<19} {v:8.3f}")
     pf = out["per_frame_s"]
