@@ -488,14 +488,12 @@ impl NearGrid {
             let d = (b[k] - p[k]).max(p[k] - b[k + 3]).max(0.0);
             box_d2 += d * d;
         }
-        if box_d2 >= bound2 {
-            return None;
-        }
         // The distance to the plane bounds the distance to the triangle, less the f32
-        // rounding of the dot product and the offset (a few ulps of the coordinates).
+        // rounding of the dot product and the offset (a few ulps of the coordinates). Both
+        // bounds at once, one test: their loads overlap and a single branch mispredicts less.
         let q = &self.planes[slot as usize];
-        let h = (q[0] * p[0] + q[1] * p[1] + q[2] * p[2] - q[3]).abs() - self.plane_slack;
-        if h > 0.0 && h * h >= bound2 {
+        let h = ((q[0] * p[0] + q[1] * p[1] + q[2] * p[2] - q[3]).abs() - self.plane_slack).max(0.0);
+        if box_d2.max(h * h) >= bound2 {
             return None;
         }
         // A triangle with a plane passed the zero-area test that `slot_distance2` makes.
