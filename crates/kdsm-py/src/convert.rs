@@ -20,10 +20,10 @@ use std::borrow::Cow;
 use std::ops::Deref;
 
 use numpy::ndarray::Dimension;
-use rayon::prelude::*;
 use numpy::{Element, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray, PyReadonlyArrayDyn, PyReadwriteArray, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use rayon::prelude::*;
 
 /// A shape in numpy's own notation, "(10,3)" or "(4,)", so messages read like `a.shape` does.
 pub fn shape_text(shape: &[usize]) -> String {

@@ -83,7 +83,8 @@ pub enum NearAnswer {
     /// unknown.
     Clear,
     /// At least this far outside the body, m (an empty outside cell, or off the grid): the
-    /// margin or more, plus how deep the point lies in its cube of empty cells.
+    /// margin or more, plus the cell's gap to the nearest reached sub-cell and the point's
+    /// depth in its cell.
     Outside(f32),
     /// At least the margin inside the body.
     Inside,
@@ -358,7 +359,7 @@ impl NearGrid {
         // comes out in slot order however the slabs are chunked.
         let slab = dims[0] * dims[1];
         let chunk_slabs = dims[2].div_ceil(chunks.max(1)).max(1);
-        let chunks: Vec<std::ops::Range<usize>> =
+        let chunk_z: Vec<std::ops::Range<usize>> =
             (0..dims[2]).step_by(chunk_slabs).map(|z| z..(z + chunk_slabs).min(dims[2])).collect();
         // Per slot, the cells its margin box touches (lowest and highest along each axis).
         let slot_cells: Vec<[[usize; 3]; 2]> = boxes
@@ -371,7 +372,7 @@ impl NearGrid {
         // cell's count into `offsets`.
         let pairs: Vec<Vec<(u32, u32)>> = offsets[..n]
             .par_chunks_mut(chunk_slabs * slab)
-            .zip(chunks.par_iter())
+            .zip(chunk_z.par_iter())
             .map(|(counts, zs)| {
                 let mut pairs = Vec::new();
                 for (slot, ([c0, c1], q)) in slot_cells.iter().zip(&planes).enumerate() {
@@ -398,8 +399,8 @@ impl NearGrid {
         let total = *bases.last().unwrap();
         offsets[n] = total as u32;
         // Empty cells reached from the border without crossing a listed cell are outside, and
-        // know their rings of empty cells: beside the lists and their sub-cell bits (the fill
-        // is sequential).
+        // know their rings of empty cells (their gaps once the sub-cell bits are known):
+        // beside the lists and their sub-cell bits (the fill is sequential).
         let listed: Vec<bool> = offsets[..n].par_iter().map(|&count| count > 0).collect();
         let sides = || {
             let mut side: Vec<u8> = listed.par_iter().map(|&l| if l { 0 } else { INSIDE }).collect();
@@ -433,7 +434,7 @@ impl NearGrid {
                 .par_chunks_mut(chunk_slabs * slab)
                 .zip(reached.par_chunks_mut(chunk_slabs * slab))
                 .zip(entry_chunks.into_par_iter().zip(mask_chunks.into_par_iter()))
-                .zip(pairs.par_iter().zip(chunks.par_iter()).zip(bases.par_iter()))
+                .zip(pairs.par_iter().zip(chunk_z.par_iter()).zip(bases.par_iter()))
                 .for_each(|(((offsets, reached), (entries, masks)), ((pairs, zs), &base))| {
                     // Counts to offsets within the chunk's entries.
                     let mut at = 0u32;
