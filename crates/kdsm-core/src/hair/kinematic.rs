@@ -228,6 +228,9 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
     let mut prev_upper = 0.0f32;
     // The last closest triangle along this strand (first the root's): the next particle's is usually nearby.
     let mut hint = root_hint;
+    // Whether the hint is the previous particle's (or the root's) closest triangle: then a
+    // particle nearer to it than the goal is tried against it alone before any query.
+    let mut hint_is_recent = true;
     let mut max_length_error = report.max_length_error as f32;
     // Distance within which the exact body's near grid lists every triangle, m.
     let margin = match body {
@@ -275,10 +278,24 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                 let chained = prev_lower - l;
                 // The outermost position tried, for a crease where the pushes do not converge.
                 let mut best: Option<([f32; 3], f32)> = None;
+                let mut closest_seen = false;
                 for it in 0..params.pushout_iterations {
                     if it == 0 && chained >= params.thickness {
                         known = Some(chained);
                         break;
+                    }
+                    // A recent hint nearer than the goal proves the push is needed, whatever the
+                    // body's closest triangle: push off the hint, and let the next query check.
+                    // Its distance is no bound of the body's, so it is neither `known` nor `best`.
+                    if it == 0 && hint_is_recent {
+                        if let Some(c) = hint.and_then(|t| distance.closest_on_triangle_below(y, t, goal * 0.999)) {
+                            if c.signed_distance < goal * 0.999 {
+                                y = onto_offset_plane(prev, l, y, c.normal, params.thickness - c.signed_distance);
+                                moved = true;
+                                closest_seen = true;
+                                continue;
+                            }
+                        }
                     }
                     let s = match distance.closest_in_grid(y, hint) {
                         // No triangle within the margin (≥ the thickness): far enough out, when
@@ -299,6 +316,7 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                         },
                     };
                     hint = Some(s.triangle);
+                    closest_seen = true;
                     if s.signed_distance >= goal * 0.999 {
                         known = Some(s.signed_distance);
                         upper = s.signed_distance;
@@ -332,6 +350,7 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                 report.max_penetration = report.max_penetration.max((-lower).max(0.0) as f64);
                 prev_lower = lower;
                 prev_upper = upper;
+                hint_is_recent = closest_seen;
             }
             let d = sub(y, prev);
             if l > 0.0 {
