@@ -548,6 +548,7 @@ impl BodyDistance {
     /// (m), else None (also for an unknown triangle). The body is then nearer than `bound`
     /// too, whichever of its triangles is the closest: a pushout that must move `p` anyway
     /// can start from this triangle without a full query.
+    #[inline(never)]
     pub fn closest_on_triangle_below(&self, p: [f32; 3], triangle: u32, bound: f32) -> Option<ClosestPoint> {
         let &slot = self.triangle_slot.get(triangle as usize)?;
         let bound2 = bound * bound;
