@@ -268,65 +268,79 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
             }
             if let Some(Pushout::Exact(body)) = body {
                 let distance = body.distance;
-                // The signed distance at the final y when a query already told it (a lower bound
-                // where the near grid only proved it far enough out).
-                let mut known = None;
-                let mut upper = f32::INFINITY;
-                let mut moved = false;
                 // Every y tried lies on the sphere of radius l around prev: this bounds its
                 // distance from below.
                 let chained = prev_lower - l;
+                let (target, target_hint) = (y, hint);
+                // A recent hint nearer than the goal proves the push is needed, whatever the
+                // body's closest triangle: the first push is then off the hint, and the queries
+                // check it as usual. Where those pushes do not converge (a crease), the particle
+                // is pushed again from its target as if without the hint, so that it ends no
+                // worse than that.
+                let mut off_hint = hint_is_recent;
+                // The signed distance at the final y when a query already told it (a lower bound
+                // where the near grid only proved it far enough out).
+                let mut known;
+                let mut upper;
+                let mut moved;
                 // The outermost position tried, for a crease where the pushes do not converge.
-                let mut best: Option<([f32; 3], f32)> = None;
+                let mut best: Option<([f32; 3], f32)>;
                 let mut closest_seen = false;
-                for it in 0..params.pushout_iterations {
-                    if it == 0 && chained >= params.thickness {
-                        known = Some(chained);
-                        break;
-                    }
-                    // A recent hint nearer than the goal proves the push is needed, whatever the
-                    // body's closest triangle: push off the hint, and let the next query check.
-                    // Its distance is no bound of the body's, so it is neither `known` nor `best`.
-                    if it == 0 && hint_is_recent {
-                        if let Some(c) = hint.and_then(|t| distance.closest_on_triangle_below(y, t, goal * 0.999)) {
-                            if c.signed_distance < goal * 0.999 {
-                                y = onto_offset_plane(prev, l, y, c.normal, params.thickness - c.signed_distance);
-                                moved = true;
-                                closest_seen = true;
-                                continue;
+                loop {
+                    (known, upper, moved, best) = (None, f32::INFINITY, false, None);
+                    let mut fired = false;
+                    for it in 0..params.pushout_iterations {
+                        if it == 0 && chained >= params.thickness {
+                            known = Some(chained);
+                            break;
+                        }
+                        // The hint's distance is no bound of the body's: neither `known` nor `best`.
+                        if it == 0 && off_hint {
+                            if let Some(c) = hint.and_then(|t| distance.closest_on_triangle_below(y, t, goal * 0.999)) {
+                                if c.signed_distance < goal * 0.999 {
+                                    y = onto_offset_plane(prev, l, y, c.normal, params.thickness - c.signed_distance);
+                                    (moved, closest_seen, fired) = (true, true, true);
+                                    continue;
+                                }
                             }
                         }
-                    }
-                    let s = match distance.closest_in_grid(y, hint) {
-                        // No triangle within the margin (≥ the thickness): far enough out, when
-                        // the side is known or follows from the chained bound. An outside bound
-                        // beyond the thickness also spares the next particles their queries.
-                        Some(NearAnswer::Outside(at_least)) => {
-                            known = Some(at_least);
+                        let s = match distance.closest_in_grid(y, hint) {
+                            // No triangle within the margin (≥ the thickness): far enough out, when
+                            // the side is known or follows from the chained bound. An outside bound
+                            // beyond the thickness also spares the next particles their queries.
+                            Some(NearAnswer::Outside(at_least)) => {
+                                known = Some(at_least);
+                                break;
+                            }
+                            Some(NearAnswer::Clear) if chained > -margin => {
+                                known = Some(margin);
+                                break;
+                            }
+                            Some(NearAnswer::Closest(c)) => c,
+                            _ => match distance.closest_near(y, f32::INFINITY, hint) {
+                                Some(c) => c,
+                                None => break,
+                            },
+                        };
+                        hint = Some(s.triangle);
+                        closest_seen = true;
+                        if s.signed_distance >= goal * 0.999 {
+                            known = Some(s.signed_distance);
+                            upper = s.signed_distance;
                             break;
                         }
-                        Some(NearAnswer::Clear) if chained > -margin => {
-                            known = Some(margin);
-                            break;
+                        if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
+                            best = Some((y, s.signed_distance));
                         }
-                        Some(NearAnswer::Closest(c)) => c,
-                        _ => match distance.closest_near(y, f32::INFINITY, hint) {
-                            Some(c) => c,
-                            None => break,
-                        },
-                    };
-                    hint = Some(s.triangle);
-                    closest_seen = true;
-                    if s.signed_distance >= goal * 0.999 {
-                        known = Some(s.signed_distance);
-                        upper = s.signed_distance;
-                        break;
+                        y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
+                        moved = true;
                     }
-                    if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
-                        best = Some((y, s.signed_distance));
+                    if known.is_none() && fired {
+                        // The pushes off the hint ran out: start again from the target.
+                        (y, hint, off_hint) = (target, target_hint, false);
+                        continue;
                     }
-                    y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
-                    moved = true;
+                    break;
                 }
                 if moved {
                     report.pushed += 1;
@@ -428,6 +442,63 @@ mod tests {
             assert!(d > 0.0099 * 0.99, "particle {i} at {d}");
         }
         assert!(r.max_penetration < 1e-6);
+    }
+
+    /// A closed L-shaped prism (outward triangles): the cross-section [0,2]×[0,1] ∪ [0,1]×[0,2]
+    /// extruded over z ∈ [0, 2], with a concave edge along (1, 1, z).
+    fn l_prism() -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+        let ring = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0f32]];
+        let mut v: Vec<[f32; 3]> = ring.iter().map(|p| [p[0], p[1], 0.0]).collect();
+        v.extend(ring.iter().map(|p| [p[0], p[1], 2.0]));
+        let mut t = Vec::new();
+        for k in 1..5u32 {
+            t.push([0, k + 1, k]); // bottom, facing −z
+            t.push([6, 6 + k, 6 + k + 1]); // top, facing +z
+        }
+        for a in 0..6u32 {
+            let b = (a + 1) % 6;
+            t.push([a, b, b + 6]);
+            t.push([a, b + 6, a + 6]);
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn nothing_is_left_inside_a_concave_crease() {
+        // Strands rooted on the notch's floor next to its inner edge, pointing into the wall: the
+        // pushes off one face meet the other, and with few iterations those that start off the
+        // root's triangle (the floor) run out (1.4 mm inside at 2 iterations were they kept).
+        let (v, t) = big_box();
+        let (bv, bt) = l_prism();
+        let bare = crate::geometry::body_distance::BodyDistance::new(&bv, &bt);
+        let mut pts = Vec::new();
+        let mut off = vec![0u32];
+        let mut root_triangles = Vec::new();
+        for s in 0..60 {
+            let (x, z) = (1.004 + 0.003 * (s % 10) as f32, 0.3 + 0.025 * s as f32);
+            let dir = [-1.0, 0.05 + 0.1 * (s % 4) as f32, 0.2 * ((s % 3) as f32 - 1.0)];
+            let n = norm(dir);
+            for i in 0..10 {
+                let h = 0.012 * i as f32;
+                pts.push([x + h * dir[0] / n, 1.0 + h * dir[1] / n, z + h * dir[2] / n]);
+            }
+            off.push(pts.len() as u32);
+            root_triangles.push(bare.closest(pts[off[s] as usize], f32::INFINITY).unwrap().triangle);
+        }
+        let e = embed(&v, &t, &pts);
+        let rest: Vec<f32> = (0..pts.len()).map(|i| if off.contains(&(i as u32)) { 0.0 } else { norm(sub(pts[i], pts[i - 1])) }).collect();
+        let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
+        let body = ExactBody::new(&bv, &bt, 0.01, pts.len());
+        let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
+        for iterations in [2, 3, 4, 8] {
+            let params = KinematicParams { thickness: 0.01, pushout_iterations: iterations };
+            let mut out = vec![[0.0; 3]; pts.len()];
+            let r = kinematic_step(&v, &t, &strands, &roots, Some(body.pushout(Some(&root_triangles))), &params, &mut out);
+            assert!(r.max_length_error < 1e-5, "{iterations} iterations: {r:?}");
+            assert!(r.pushed > 100, "{iterations} iterations: {r:?}");
+            let deepest = out.iter().map(|p| body.distance.signed_distance(*p)).fold(f32::INFINITY, f32::min);
+            assert!(deepest >= -1e-6 && r.max_penetration < 1e-6, "{iterations} iterations: deepest {deepest}, {r:?}");
+        }
     }
 
     #[test]
