@@ -228,9 +228,6 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
     let mut prev_upper = 0.0f32;
     // The last closest triangle along this strand (first the root's): the next particle's is usually nearby.
     let mut hint = root_hint;
-    // Whether the hint is the previous particle's (or the root's) closest triangle: then a
-    // particle nearer to it than the goal is tried against it alone before any query.
-    let mut hint_is_recent = true;
     let mut max_length_error = report.max_length_error as f32;
     // Distance within which the exact body's near grid lists every triangle, m.
     let margin = match body {
@@ -268,79 +265,50 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
             }
             if let Some(Pushout::Exact(body)) = body {
                 let distance = body.distance;
+                // The signed distance at the final y when a query already told it (a lower bound
+                // where the near grid only proved it far enough out).
+                let mut known = None;
+                let mut upper = f32::INFINITY;
+                let mut moved = false;
                 // Every y tried lies on the sphere of radius l around prev: this bounds its
                 // distance from below.
                 let chained = prev_lower - l;
-                let (target, target_hint) = (y, hint);
-                // A recent hint nearer than the goal proves the push is needed, whatever the
-                // body's closest triangle: the first push is then off the hint, and the queries
-                // check it as usual. Where those pushes do not converge (a crease), the particle
-                // is pushed again from its target as if without the hint, so that it ends no
-                // worse than that.
-                let mut off_hint = hint_is_recent;
-                // The signed distance at the final y when a query already told it (a lower bound
-                // where the near grid only proved it far enough out).
-                let mut known;
-                let mut upper;
-                let mut moved;
                 // The outermost position tried, for a crease where the pushes do not converge.
-                let mut best: Option<([f32; 3], f32)>;
-                let mut closest_seen = false;
-                loop {
-                    (known, upper, moved, best) = (None, f32::INFINITY, false, None);
-                    let mut fired = false;
-                    for it in 0..params.pushout_iterations {
-                        if it == 0 && chained >= params.thickness {
-                            known = Some(chained);
+                let mut best: Option<([f32; 3], f32)> = None;
+                for it in 0..params.pushout_iterations {
+                    if it == 0 && chained >= params.thickness {
+                        known = Some(chained);
+                        break;
+                    }
+                    let s = match distance.closest_in_grid(y, hint) {
+                        // No triangle within the margin (≥ the thickness): far enough out, when
+                        // the side is known or follows from the chained bound. An outside bound
+                        // beyond the thickness also spares the next particles their queries.
+                        Some(NearAnswer::Outside(at_least)) => {
+                            known = Some(at_least);
                             break;
                         }
-                        // The hint's distance is no bound of the body's: neither `known` nor `best`.
-                        if it == 0 && off_hint {
-                            if let Some(c) = hint.and_then(|t| distance.closest_on_triangle_below(y, t, goal * 0.999)) {
-                                if c.signed_distance < goal * 0.999 {
-                                    y = onto_offset_plane(prev, l, y, c.normal, params.thickness - c.signed_distance);
-                                    (moved, closest_seen, fired) = (true, true, true);
-                                    continue;
-                                }
-                            }
-                        }
-                        let s = match distance.closest_in_grid(y, hint) {
-                            // No triangle within the margin (≥ the thickness): far enough out, when
-                            // the side is known or follows from the chained bound. An outside bound
-                            // beyond the thickness also spares the next particles their queries.
-                            Some(NearAnswer::Outside(at_least)) => {
-                                known = Some(at_least);
-                                break;
-                            }
-                            Some(NearAnswer::Clear) if chained > -margin => {
-                                known = Some(margin);
-                                break;
-                            }
-                            Some(NearAnswer::Closest(c)) => c,
-                            _ => match distance.closest_near(y, f32::INFINITY, hint) {
-                                Some(c) => c,
-                                None => break,
-                            },
-                        };
-                        hint = Some(s.triangle);
-                        closest_seen = true;
-                        if s.signed_distance >= goal * 0.999 {
-                            known = Some(s.signed_distance);
-                            upper = s.signed_distance;
+                        Some(NearAnswer::Clear) if chained > -margin => {
+                            known = Some(margin);
                             break;
                         }
-                        if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
-                            best = Some((y, s.signed_distance));
-                        }
-                        y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
-                        moved = true;
+                        Some(NearAnswer::Closest(c)) => c,
+                        _ => match distance.closest_near(y, f32::INFINITY, hint) {
+                            Some(c) => c,
+                            None => break,
+                        },
+                    };
+                    hint = Some(s.triangle);
+                    if s.signed_distance >= goal * 0.999 {
+                        known = Some(s.signed_distance);
+                        upper = s.signed_distance;
+                        break;
                     }
-                    if known.is_none() && fired {
-                        // The pushes off the hint ran out: start again from the target.
-                        (y, hint, off_hint) = (target, target_hint, false);
-                        continue;
+                    if best.is_none_or(|(_, sd)| s.signed_distance > sd) {
+                        best = Some((y, s.signed_distance));
                     }
-                    break;
+                    y = onto_offset_plane(prev, l, y, s.normal, params.thickness - s.signed_distance);
+                    moved = true;
                 }
                 if moved {
                     report.pushed += 1;
@@ -364,7 +332,6 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                 report.max_penetration = report.max_penetration.max((-lower).max(0.0) as f64);
                 prev_lower = lower;
                 prev_upper = upper;
-                hint_is_recent = closest_seen;
             }
             let d = sub(y, prev);
             if l > 0.0 {
@@ -466,8 +433,9 @@ mod tests {
     #[test]
     fn nothing_is_left_inside_a_concave_crease() {
         // Strands rooted on the notch's floor next to its inner edge, pointing into the wall: the
-        // pushes off one face meet the other, and with few iterations those that start off the
-        // root's triangle (the floor) run out (1.4 mm inside at 2 iterations were they kept).
+        // pushes off one face meet the other. From 2 iterations on, none is left inside (with
+        // 1, a particle ends 6 mm inside the wall). Pushes that started off the root's triangle
+        // rather than the closest once left 1.4 mm inside here at 2 iterations.
         let (v, t) = big_box();
         let (bv, bt) = l_prism();
         let bare = crate::geometry::body_distance::BodyDistance::new(&bv, &bt);

@@ -544,21 +544,6 @@ impl BodyDistance {
         self.near.as_ref()
     }
 
-    /// The closest point of `p` on triangle `triangle` alone when that is nearer than `bound`
-    /// (m), else None (also for an unknown triangle). The body is then nearer than `bound`
-    /// too, whichever of its triangles is the closest: a pushout that must move `p` anyway
-    /// can start from this triangle without a full query.
-    #[inline(never)]
-    pub fn closest_on_triangle_below(&self, p: [f32; 3], triangle: u32, bound: f32) -> Option<ClosestPoint> {
-        let &slot = self.triangle_slot.get(triangle as usize)?;
-        let bound2 = bound * bound;
-        let near = match self.near.as_ref() {
-            Some(grid) => grid.distance2_below(self, p, slot, bound2).is_some(),
-            None => slot_distance2(Vec3::from_array(p), &self.slot_positions[slot as usize]) < bound2,
-        };
-        near.then(|| self.finish_slot(p, slot))
-    }
-
     /// What the near grid tells of `p`; None when no grid is built. `hint`: a triangle likely
     /// to be the closest (e.g. a nearby point's), tried first so that the list is mostly
     /// rejected by box.
@@ -704,49 +689,6 @@ mod tests {
             } else {
                 assert!(truth.signed_distance.abs() >= 0.005 * 0.9999);
             }
-        }
-    }
-
-    #[test]
-    fn one_triangle_answers_only_below_its_bound_and_as_the_body_would() {
-        // With and without a grid: Some exactly when that triangle alone is nearer than the
-        // bound (up to rounding at the bound), and then the closest point of that triangle,
-        // the body's own answer wherever that triangle is the body's closest.
-        let (v, t) = two_spheres();
-        let mut d = BodyDistance::new(&v, &t);
-        let mut rng = Rng(5);
-        for with_grid in [false, true] {
-            if with_grid {
-                d.build_near_grid(0.01, 0.02);
-            }
-            let (mut some, mut same_as_body) = (0, 0);
-            for i in 0..6000 {
-                let p: [f32; 3] = std::array::from_fn(|k| (rng.uniform() * if k == 0 { 1.2 } else { 0.8 } - 0.4) as f32);
-                let truth = d.closest(p, f32::INFINITY).unwrap();
-                // The body's closest triangle, a neighbour-ish one, or any.
-                let tri = match i % 3 {
-                    0 => truth.triangle,
-                    1 => (truth.triangle + 1) % t.len() as u32,
-                    _ => (i * 37 % t.len()) as u32,
-                };
-                let own = slot_distance2(Vec3::from_array(p), &t[tri as usize].map(|k| v[k as usize])).sqrt();
-                let bound = 0.02 + 0.002 * (i % 7) as f32;
-                match d.closest_on_triangle_below(p, tri, bound) {
-                    Some(c) => {
-                        some += 1;
-                        assert!(own < bound * (1.0 + 1e-5), "{own} >= {bound}");
-                        assert_eq!(c.triangle, tri);
-                        assert!((c.signed_distance.abs() - own).abs() < 1e-6);
-                        if tri == truth.triangle {
-                            assert_eq!(c, truth);
-                            same_as_body += 1;
-                        }
-                    }
-                    None => assert!(own >= bound * (1.0 - 1e-5), "{own} < {bound}"),
-                }
-            }
-            assert!(some > 300 && same_as_body > 100, "{some} {same_as_body}");
-            assert_eq!(d.closest_on_triangle_below([0.0; 3], t.len() as u32, 1.0), None);
         }
     }
 
