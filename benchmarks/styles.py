@@ -5,10 +5,16 @@ the latter's penetration of the exact body measured on every 7th particle; plus 
 cost of making and binding the styles. Every stage writes into buffers kept from frame to
 frame (`out=`), as `kdsm run` does, their pages faulted in before the first timed frame (as
 they are after a run's first frame); `--fresh` allocates new outputs every frame instead.
-Each frame is run `--repeat` times (default 3) and each stage's seconds are the median of
-those runs, so that one slow moment of a shared machine does not make a frame's figure.
 
-    python benchmarks/styles.py [--scale 1.0] [--frames 0,36,71] [--repeat 3] [--fresh]
+The frames are every `--every`-th of the shot (default 6) and its last, so that the walk's
+heavier poses count as often as they come (the pushes double from one pose to the next); or
+`--frames` names them. The headline is the mean over them, the shot's seconds per frame.
+Each frame is run `--repeat` times (default 1) and each stage's seconds are the median of
+those runs. The exact pushout's invariants are checked on every frame run: a segment off its
+rest length by more than 1e-3 of it, or a particle inside the body, fails the benchmark (exit
+status 1), since a faster blend that breaks them is no result.
+
+    python benchmarks/styles.py [--scale 1.0] [--every 6 | --frames 0,36,71] [--repeat 1] [--fresh]
 """
 from __future__ import annotations
 
@@ -28,16 +34,24 @@ from kdsm import _core, scenes, styles
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--scale", type=float, default=1.0)
-    ap.add_argument("--frames", default="0,36,71")
+    ap.add_argument("--frames", default=None, help="comma-separated frames (default: every --every-th and the last)")
+    ap.add_argument("--every", type=int, default=6, help="frame step over the shot when --frames is not given")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--fresh", action="store_true", help="new output arrays every frame (no out= buffers)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per frame; each stage's median is reported")
+    ap.add_argument("--repeat", type=int, default=1, help="runs per frame; each stage's median is reported")
     a = ap.parse_args()
-    if a.repeat < 1:
-        sys.exit("styles.py: --repeat must be at least 1")
-    frames = [int(f) for f in a.frames.split(",")]
+    if a.repeat < 1 or a.every < 1:
+        sys.exit("styles.py: --repeat and --every must be at least 1")
     t0 = time.perf_counter()
     spec = scenes.build("bear-blendshape", scale=a.scale)
+    if a.frames is None:
+        frames = sorted(set(range(0, spec.frames, a.every)) | {spec.frames - 1})
+    else:
+        try:
+            frames = [int(f) for f in a.frames.split(",")]
+        except ValueError:
+            sys.exit(f"styles.py: --frames: expected comma-separated frame numbers, got {a.frames!r}")
+    a.frames = ",".join(map(str, frames))
     body, groom = spec.body, spec.groom
     t_scene = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -77,12 +91,15 @@ def main() -> None:
         s = time.perf_counter(); run.styles.attributes(w, groom, out=get("primvars")); t["attributes"] = time.perf_counter() - s
         return t, bv, w, hair, rep, hair_k
 
+    broken = []
     for f in frames:
         times = []
         for _ in range(a.repeat):
             # Only the last run's outputs are kept (with --fresh each run's are new arrays).
             ti, bv, w, hair, rep, hair_k = run_frame(f)
             times.append(ti)
+            if rep["max_penetration"] > 1e-6 or rep["max_length_error"] > 1e-3:
+                broken.append(f"frame {f}: penetration {rep['max_penetration']:.2e} m, length error {rep['max_length_error']:.2e}")
         t = {k: statistics.median(x[k] for x in times) for k in times[0]}
         common = t["skin_body"] + t["skin_kdsm"] + t["wetness"] + t["attributes"]
         t["total"] = common + t["blend"]
@@ -100,7 +117,9 @@ def main() -> None:
         "frames": reports,
     }
     if a.json:
-        print(json.dumps(out, indent=2))
+        print(json.dumps({**out, "broken": broken}, indent=2))
+        if broken:
+            sys.exit(1)
         return
     print(f"bear-blendshape --scale {a.scale}: {groom.particle_count:,} particles, {groom.strand_count:,} strands, "
           f"styles {', '.join(run.styles.names())}, {os.cpu_count()} cores, "
@@ -110,17 +129,19 @@ def main() -> None:
     for k, v in out["per_frame_s"].items():
         print(f"    {k:<19} {v:8.3f}")
     pf = out["per_frame_s"]
-    # The median hides the wet end of the shot (matted hair on the skin costs the most): the mean too.
-    print(f"  mean over the frames: total {statistics.mean(rows['total']):.3f}, "
-          f"total_kdsm_pushout {statistics.mean(rows['total_kdsm_pushout']):.3f}")
-    print(f"  exact pushout {pf['total']:.2f} s/frame, KDSM pushout {pf['total_kdsm_pushout']:.2f} s/frame "
-          f"({pf['blend'] / pf['blend_kdsm_pushout']:.1f}x faster blend); target <= 1 s")
+    worst = max(reports, key=lambda r: r["seconds"]["total"])
+    print(f"  exact pushout {statistics.mean(rows['total']):.2f} s/frame over the {len(frames)} frames (median "
+          f"{pf['total']:.2f}, slowest {worst['seconds']['total']:.2f} at frame {worst['frame']}), KDSM pushout "
+          f"{statistics.mean(rows['total_kdsm_pushout']):.2f} s/frame ({pf['blend'] / pf['blend_kdsm_pushout']:.1f}x "
+          f"faster blend); target <= 1 s")
     for r in reports:
         print(f"  frame {r['frame']:>3}: {r['seconds']['total']:.2f} s (blend {r['seconds']['blend']:.2f}), "
               f"mean wetness {r['mean_wetness']:.2f}, length err {r['max_length_error']:.1e}, "
               f"penetration {r['max_penetration']:.1e} m, pushed {r['pushed']:,}; KDSM pushout leaves "
               f"{1e3 * r['kdsm_pushout_exact_depth']:.1f} mm inside the exact body")
     sys.stdout.flush()
+    if broken:
+        sys.exit("styles.py: the exact pushout broke its invariants: " + "; ".join(broken))
 
 
 if __name__ == "__main__":
