@@ -51,7 +51,6 @@ def main() -> None:
             frames = [int(f) for f in a.frames.split(",")]
         except ValueError:
             sys.exit(f"styles.py: --frames: expected comma-separated frame numbers, got {a.frames!r}")
-    a.frames = ",".join(map(str, frames))
     body, groom = spec.body, spec.groom
     t_scene = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -125,7 +124,7 @@ def main() -> None:
           f"styles {', '.join(run.styles.names())}, {os.cpu_count()} cores, "
           f"{'new outputs every frame' if a.fresh else 'outputs into per-frame buffers'}, each frame run {a.repeat} times")
     print(f"  setup: scene {t_scene:.1f} s, KDSM {t_build:.1f} s, make + bind styles {t_styles:.1f} s")
-    print("  seconds per frame (median over frames " + a.frames + " of each stage's median over the runs):")
+    print(f"  seconds per frame (median over frames {','.join(map(str, frames))} of each stage's median over the runs):")
     for k, v in out["per_frame_s"].items():
         print(f"    {k:<19} {v:8.3f}")
     pf = out["per_frame_s"]

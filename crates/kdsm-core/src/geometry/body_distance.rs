@@ -250,8 +250,6 @@ fn union(a: ([f32; 3], [f32; 3]), b: ([f32; 3], [f32; 3])) -> ([f32; 3], [f32; 3
 
 const EMPTY_BOX: ([f32; 3], [f32; 3]) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
 
-/// Recursive median split along the longest axis of the centroid bounds; appends the
-/// subtree's nodes in depth-first order (so children always follow their parent).
 /// Nodes of the subtree over `n` triangles: one, or one above the two halves.
 fn node_count(n: usize) -> usize {
     if n <= LEAF_SIZE { 1 } else { 1 + node_count(n / 2) + node_count(n - n / 2) }
@@ -260,9 +258,10 @@ fn node_count(n: usize) -> usize {
 /// Triangles below which a subtree is built on one thread.
 const PARALLEL_SUBTREE: usize = 4096;
 
-/// Builds the subtree over `slots` (slot indices from `first`) into `nodes`, exactly
-/// `node_count(slots.len())` of them, the first being node `at` of the tree: the node, then
-/// its left subtree, then its right. Each subtree's size follows from its triangle count
+/// Builds the subtree over `slots` (slot indices from `first`) into `nodes` by recursive
+/// median split along the longest axis of the centroid bounds: exactly
+/// `node_count(slots.len())` nodes, the first being node `at` of the tree, in depth-first
+/// order (the node, then its left subtree, then its right, so children follow their parent). Each subtree's size follows from its triangle count
 /// alone, so both halves are built at once into their own places, and the tree is the same as
 /// a sequential build's.
 fn build_node(nodes: &mut [Node], slots: &mut [u32], first: usize, at: usize, centroids: &[[f32; 3]], boxes: &[([f32; 3], [f32; 3])]) {

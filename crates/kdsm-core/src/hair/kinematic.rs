@@ -438,7 +438,7 @@ mod tests {
         // rather than the closest once left 1.4 mm inside here at 2 iterations.
         let (v, t) = big_box();
         let (bv, bt) = l_prism();
-        let bare = crate::geometry::body_distance::BodyDistance::new(&bv, &bt);
+        let body = ExactBody::new(&bv, &bt, 0.01, 600);
         let mut pts = Vec::new();
         let mut off = vec![0u32];
         let mut root_triangles = Vec::new();
@@ -451,12 +451,11 @@ mod tests {
                 pts.push([x + h * dir[0] / n, 1.0 + h * dir[1] / n, z + h * dir[2] / n]);
             }
             off.push(pts.len() as u32);
-            root_triangles.push(bare.closest(pts[off[s] as usize], f32::INFINITY).unwrap().triangle);
+            root_triangles.push(body.distance.closest(pts[off[s] as usize], f32::INFINITY).unwrap().triangle);
         }
         let e = embed(&v, &t, &pts);
         let rest: Vec<f32> = (0..pts.len()).map(|i| if off.contains(&(i as u32)) { 0.0 } else { norm(sub(pts[i], pts[i - 1])) }).collect();
         let roots: Vec<[f32; 3]> = (0..off.len() - 1).map(|s| pts[off[s] as usize]).collect();
-        let body = ExactBody::new(&bv, &bt, 0.01, pts.len());
         let strands = EmbeddedStrands { strand_offsets: &off, rest_lengths: &rest, tet: &e.tet, bary: &e.bary };
         for iterations in [2, 3, 4, 8] {
             let params = KinematicParams { thickness: 0.01, pushout_iterations: iterations };
