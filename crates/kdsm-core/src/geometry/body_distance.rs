@@ -261,9 +261,9 @@ const PARALLEL_SUBTREE: usize = 4096;
 /// Builds the subtree over `slots` (slot indices from `first`) into `nodes` by recursive
 /// median split along the longest axis of the centroid bounds: exactly
 /// `node_count(slots.len())` nodes, the first being node `at` of the tree, in depth-first
-/// order (the node, then its left subtree, then its right, so children follow their parent). Each subtree's size follows from its triangle count
-/// alone, so both halves are built at once into their own places, and the tree is the same as
-/// a sequential build's.
+/// order (the node, then its left subtree, then its right, so children follow their parent).
+/// Each subtree's size follows from its triangle count alone, so both halves are built at once
+/// into their own places, and the tree is the same as a sequential build's.
 fn build_node(nodes: &mut [Node], slots: &mut [u32], first: usize, at: usize, centroids: &[[f32; 3]], boxes: &[([f32; 3], [f32; 3])]) {
     let mut bounds = EMPTY_BOX;
     let mut cbounds = EMPTY_BOX;
