@@ -292,10 +292,11 @@ fn sag_vertex_mass<'py>(
 }
 
 /// Settles the dynamic mesh of the KDSM (`rest` (V,3), `tets`) under gravity with dry mass
-/// `mass` (V,) kg and water `water` (V,) kg for `frames` frames of `frame_dt` s, the
+/// `mass` (V,) kg and water `water` (V,) kg for at most `frames` frames of `frame_dt` s (it
+/// stops once no vertex moves 1e-6 m in a frame: kdsm_core::styles::sag::settle), the
 /// zero-length springs to the reference pose of stiffness `k_anchor` N (edge and altitude
 /// springs: the paper's). Returns
-/// ((V,3) float32 settled vertices, report dict).
+/// ((V,3) float32 settled vertices, report dict with the `frames` run).
 #[pyfunction]
 fn sag_settle<'py>(
     py: Python<'py>,
@@ -321,13 +322,14 @@ fn sag_settle<'py>(
     if !(frame_dt > 0.0) {
         return Err(PyValueError::new_err(format!("frame_dt: expected a positive time step, got {frame_dt}")));
     }
-    let (x, report) = py.detach(|| {
+    let (x, report, settled_frames) = py.detach(|| {
         let mut params = sag::SagParams { frames, frame_dt, ..Default::default() };
         params.mesh.k_anchor = k_anchor;
         sag::settle(v, t, m, w, &params)
     });
     let d = PyDict::new(py);
     d.set_item("max_offset", report.max_offset)?;
+    d.set_item("frames", settled_frames)?;
     d.set_item("substeps", report.substeps)?;
     d.set_item("cg_iterations", report.cg_iterations)?;
     d.set_item("cg_residual", report.cg_residual)?;

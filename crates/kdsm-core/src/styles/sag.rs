@@ -10,8 +10,12 @@ use crate::dynamics::mesh::{DynamicMesh, MeshFrameReport, MeshParams};
 /// How the mesh is settled.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SagParams {
-    /// Frames of settling.
+    /// Frames of settling at most (default 48).
     pub frames: usize,
+    /// Settled: the frame after which no vertex moved more than this, m (default 1e-6). The
+    /// settle stops there: the springs converge long before `frames` (the bear's KDSM moves
+    /// under 1e-6 m a frame after about a dozen frames), and each frame costs a CG solve.
+    pub tolerance: f64,
     /// Seconds per settling frame.
     pub frame_dt: f64,
     /// Springs, gravity and solver of the dynamic mesh (defaults: the paper's stiffnesses).
@@ -20,7 +24,7 @@ pub struct SagParams {
 
 impl Default for SagParams {
     fn default() -> Self {
-        SagParams { frames: 48, frame_dt: 1.0 / 24.0, mesh: MeshParams::default() }
+        SagParams { frames: 48, tolerance: 1e-6, frame_dt: 1.0 / 24.0, mesh: MeshParams::default() }
     }
 }
 
@@ -55,16 +59,28 @@ pub fn hair_mass_at_vertices(vertex_count: usize, tets: &[[u32; 4]], tet: &[u32]
 
 /// Settles the dynamic mesh of the KDSM (`rest` #V by 3, m; `tets` #T by 4) held at its
 /// reference pose, with dry vertex masses `mass` (#V, kg, all positive) and water mass
-/// `water` (#V, kg), for `params.frames` frames. Returns the settled vertices (#V by 3, m)
-/// and the last frame's report (its `max_offset` is the largest sag, m).
-pub fn settle(rest: &[[f32; 3]], tets: &[[u32; 4]], mass: &[f64], water: &[f64], params: &SagParams) -> (Vec<[f32; 3]>, MeshFrameReport) {
+/// `water` (#V, kg), until no vertex moves more than `params.tolerance` in a frame or for
+/// `params.frames` frames. Returns the settled vertices (#V by 3, m), the last frame's report
+/// (its `max_offset` is the largest sag, m) and the frames run.
+pub fn settle(rest: &[[f32; 3]], tets: &[[u32; 4]], mass: &[f64], water: &[f64], params: &SagParams) -> (Vec<[f32; 3]>, MeshFrameReport, usize) {
     let x0: Vec<[f64; 3]> = rest.iter().map(|p| p.map(|c| c as f64)).collect();
     let mut mesh = DynamicMesh::new(&x0, tets, mass, &x0, params.mesh);
     let mut report = MeshFrameReport::default();
-    for _ in 0..params.frames {
+    let mut frames = 0;
+    while frames < params.frames {
+        let before = mesh.x.clone();
         report = mesh.step_frame(&x0, params.frame_dt, water, &[], &[]);
+        frames += 1;
+        let moved = before
+            .par_iter()
+            .zip(&mesh.x)
+            .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
+            .reduce(|| 0.0, f64::max);
+        if moved <= params.tolerance {
+            break;
+        }
     }
-    (mesh.x.iter().map(|p| p.map(|c| c as f32)).collect(), report)
+    (mesh.x.iter().map(|p| p.map(|c| c as f32)).collect(), report, frames)
 }
 
 #[cfg(test)]
@@ -84,11 +100,27 @@ mod tests {
         let mut last = 0.0;
         for w in [0.0, 1.0, 4.0] {
             let water: Vec<f64> = mass.iter().map(|x| w * x).collect();
-            let (x, r) = settle(&v, &t, &mass, &water, &p);
+            let (x, r, _) = settle(&v, &t, &mass, &water, &p);
             let drop = (0..8).map(|i| v[i][1] - x[i][1]).sum::<f32>() / 8.0;
             assert!(drop > last, "water {w}: mean drop {drop} (before {last})");
             assert!(r.max_offset < 0.1);
             last = drop;
         }
+    }
+
+    #[test]
+    fn the_settle_stops_once_settled_and_agrees_with_a_longer_one() {
+        let v: Vec<[f32; 3]> = (0..8).map(|i| [0.1 * (i & 1) as f32, 0.1 * ((i >> 1) & 1) as f32, 0.1 * ((i >> 2) & 1) as f32]).collect();
+        let t = vec![[0, 1, 2, 4], [1, 3, 2, 7], [1, 4, 5, 7], [2, 7, 6, 4], [1, 2, 4, 7]];
+        let mass = vec![1e-3; 8];
+        let water = vec![3e-3; 8];
+        let short = SagParams { frames: 400, tolerance: 1e-7, ..Default::default() };
+        let (x, _, n) = settle(&v, &t, &mass, &water, &short);
+        assert!(n < 400, "never settled in {n} frames");
+        let long = SagParams { frames: n + 200, tolerance: 0.0, ..Default::default() };
+        let (y, _, m) = settle(&v, &t, &mass, &water, &long);
+        assert_eq!(m, n + 200);
+        let d = x.iter().zip(&y).flat_map(|(a, b)| (0..3).map(move |k| (a[k] - b[k]).abs())).fold(0.0f32, f32::max);
+        assert!(d < 1e-5, "settled {n} frames vs {m}: {d} m apart");
     }
 }
