@@ -145,15 +145,16 @@ class CoupledScene:
 def body_solid(centers: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, previous: np.ndarray | None,
                fps: float, band: float, h: float) -> Solid:
     """`kdsm.water.mesh_solid` of the body evaluated only at the cell centres within `band` + 2h
-    (m) of its bounding box; the others get their distance to the box (a lower bound of the
-    distance to the body, more than 2h: the solver only needs their sign there) and rest."""
+    (m) of its bounding box, exactly within that margin of the surface and by its side beyond
+    it; the others get their distance to the box (a lower bound of the distance to the body,
+    more than 2h: the solver only needs their sign there) and rest."""
     v = np.asarray(vertices, np.float64)
     margin = band + 2.0 * h
     lo, hi = v.min(axis=0), v.max(axis=0)
     near = np.all((centers >= lo - margin) & (centers <= hi + margin), axis=1)
     phi = np.maximum(box_phi(centers, lo, hi), margin)
     vel = np.zeros((len(centers), 3))
-    s = mesh_solid(centers[near], vertices, triangles, previous, fps, band)
+    s = mesh_solid(centers[near], vertices, triangles, previous, fps, band, cutoff=margin)
     phi[near] = s.phi
     vel[near] = s.velocity
     return Solid(phi, vel, s.vertices, s.triangles)

@@ -86,18 +86,25 @@ def box_phi(points: np.ndarray, lo, hi) -> np.ndarray:
 
 
 def mesh_solid(centers: np.ndarray, vertices: np.ndarray, triangles: np.ndarray, previous: np.ndarray | None,
-               fps: float, band: float) -> Solid:
-    """The solid of a closed triangle mesh: signed distance at `centers` (exact, BVH) and the
-    velocity (vertices - previous) * fps of the closest surface point within `band` m (0 elsewhere)."""
+               fps: float, band: float, cutoff: float | None = None) -> Solid:
+    """The solid of a closed triangle mesh: signed distance at `centers` (exact, BVH; beyond
+    `cutoff` m of the surface, when given, only its side: ±cutoff, by the winding number) and
+    the velocity (vertices - previous) * fps of the closest surface point within `band` m (0
+    elsewhere; `band` <= `cutoff`)."""
     v = np.ascontiguousarray(vertices, np.float32)
     t = np.ascontiguousarray(triangles, np.uint32)
     p = np.ascontiguousarray(centers, np.float32)
-    phi = _core.signed_distance(v, t, p).astype(np.float64)
+    if cutoff is None:
+        # One closest-point query gives both the distance and, within the band, where the
+        # velocity comes from (a BVH build and a pass over the cells, not two of each).
+        _, d, tri, bary = _core.closest_points(v, t, p)
+    else:
+        d, tri, bary = _core.band_signed_distance(v, t, p, float(max(cutoff, band)))
+    phi = d.astype(np.float64)
     vel = np.zeros((len(p), 3))
     if previous is not None:
         vv = (v.astype(np.float64) - np.asarray(previous, np.float64)) * fps
-        _, _, tri, bary = _core.closest_points(v, t, p, band)
-        near = tri >= 0
+        near = (tri >= 0) & (np.abs(d) <= band)
         corners = vv[t[tri[near]]]  # (n,3 corners,3)
         vel[near] = np.einsum("nc,ncd->nd", bary[near].astype(np.float64), corners)
     return Solid(phi, vel, v, t)

@@ -12,6 +12,7 @@ mod hairless;
 mod io;
 mod render;
 mod scene_build;
+mod solid;
 mod styles;
 mod water;
 
@@ -25,6 +26,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     hairless::register(m)?;
     scene_build::register(m)?;
+    solid::register(m)?;
     render::register(m)?;
     io::register(m)?;
     styles::register(m)?;

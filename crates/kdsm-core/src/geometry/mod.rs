@@ -1,4 +1,5 @@
 //! Geometric primitives and queries: tets, point location, distances, implicit surfaces.
+pub mod band_distance;
 pub mod body_distance;
 pub mod fast_winding;
 pub mod implicit;
