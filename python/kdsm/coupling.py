@@ -39,7 +39,6 @@ Run directory (the kinematic pipeline's model, kdsm.pipeline; resumable):
 from __future__ import annotations
 
 import json
-import logging
 import os
 import shutil
 import time
@@ -53,9 +52,9 @@ from kdsm import _core, checkpoint
 from kdsm.errors import KdsmError
 from kdsm.frames import (FrameContext, _Timer, compute_frame, frame_layer_path, frame_layers, frame_png_path,
                          frame_stats_path, velocity_layer_path, write_json)
+from kdsm.sequence import run_in_order
 from kdsm.water import Solid, WaterScene, box_phi, cell_centers, make_sim, mesh_solid
 
-log = logging.getLogger("kdsm")
 
 
 #: Hair modes of a coupled run: the skinned KDSM, the dynamic KDSM, or the dynamic KDSM plus
@@ -235,6 +234,9 @@ class CoupledRun:
         self.sim = make_sim(ws) if water else None
         self.body_tri = np.ascontiguousarray(self.body.triangles, np.uint32)
         self.frame_dt = 1.0 / self.fps
+        # The frames whose preview is drawn, and the camera (kdsm.preview) that draws them.
+        self.picks: set = set()
+        self.camera = None
         self.first_frame = 0  # the water's initial state: no step
         self.hair_cfg = None
         self.hair_sim = None
@@ -389,6 +391,27 @@ class CoupledRun:
                 "stats": stats, "hair_timer": hair_t,
                 "free_surface": None if surface is None else (lambda: self._free_surface(surface, solid.phi))}
 
+    def frame(self, frame: int, run_dir: Path) -> dict:
+        """The frame solver's frame (kdsm.sequence): `step(frame)`, then its layer, its
+        preview when it is one of `picks` and its stats written into `run_dir`."""
+        from kdsm.io.usd import write_frame_layer
+
+        r = self.step(frame)
+        st = r["stats"]
+        if frame in self.picks:
+            t1 = time.perf_counter()
+            _preview(frame_png_path(run_dir, frame), self.camera, r, self.body.triangles, self.groom.strand_offsets)
+            st["time_s"]["preview"] = time.perf_counter() - t1
+        with r["hair_timer"].stage("write_usd"):
+            write_frame_layer(frame_layer_path(run_dir, frame), frame, body_vertices=r["body"], hair_points=r["hair"],
+                              widths=r["primvars"]["widths"], kdsm_vertices=r["kdsm"], primvars=r["primvars"],
+                              wetness=r["primvars"]["wetness"], water=r["water_surface"])
+        st["time_s"]["hair"] = dict(r["hair_timer"].times)
+        st["hair_s"] = float(sum(st["time_s"]["hair"].values()))
+        st["water_s"] = float(sum(st["time_s"]["water"].values()))
+        write_json(frame_stats_path(run_dir, frame), st)
+        return st
+
     def _free_surface(self, surface, solid_phi: np.ndarray) -> np.ndarray:
         """(T,) bool: the water surface triangles away (by half a cell) from the solids and the
         side and bottom walls: the free surface, for previews (the rest would hide the body)."""
@@ -484,7 +507,7 @@ def run_coupled(scene: CoupledScene, out_dir, frames: int | None = None, water: 
     checkpoint; one holding another run is refused unless `overwrite`. `water=False` runs
     the same hair stages without water (dry, for comparison). `previews` frames, evenly
     spaced, also go to `preview_NNNN.png` (`width` x `height`). Returns the stats."""
-    from kdsm.io.usd import write_clip_stage, write_frame_layer, write_rest_layer
+    from kdsm.io.usd import write_clip_stage, write_rest_layer
     from kdsm.pipeline import _prepare_run_dir, _write_velocities
 
     total = min(scene.water.frames, scene.spec.body.frame_count)
@@ -516,30 +539,8 @@ def run_coupled(scene: CoupledScene, out_dir, frames: int | None = None, water: 
         hi = np.minimum(boxes[:, 1].max(axis=0) + 0.3, top)
         camera = preview.frame_camera(lo, hi, width, height)
     all_frames = list(range(n))
-    ck = checkpoint.resume_point(run_dir, all_frames)
-    first = 0
-    if ck is not None:
-        run.restore(ck)
-        first = ck.frame + 1
-        log.warning("%s: resuming after frame %d of %d", run_dir, ck.frame, n)
-
-    for f in range(first, n):
-        r = run.step(f)
-        st = r["stats"]
-        if f in picks:
-            t1 = time.perf_counter()
-            _preview(frame_png_path(run_dir, f), camera, r, body.triangles, groom.strand_offsets)
-            st["time_s"]["preview"] = time.perf_counter() - t1
-        with r["hair_timer"].stage("write_usd"):
-            write_frame_layer(frame_layer_path(run_dir, f), f, body_vertices=r["body"], hair_points=r["hair"],
-                              widths=r["primvars"]["widths"], kdsm_vertices=r["kdsm"], primvars=r["primvars"],
-                              wetness=r["primvars"]["wetness"], water=r["water_surface"])
-        st["time_s"]["hair"] = dict(r["hair_timer"].times)
-        st["hair_s"] = float(sum(st["time_s"]["hair"].values()))
-        st["water_s"] = float(sum(st["time_s"]["water"].values()))
-        write_json(frame_stats_path(run_dir, f), st)
-        write_clip_stage(run_dir / "scene.usdc", frame_layers(run_dir, range(f + 1)), fps=run.fps)
-        checkpoint.save(run_dir, f, 0, run.export())
+    run.picks, run.camera = set(picks), camera
+    run_in_order(run_dir, run, all_frames, run.fps)
     _write_velocities(run_dir, all_frames, run.fps)
     write_clip_stage(run_dir / "scene.usdc", frame_layers(run_dir, all_frames), fps=run.fps,
                      velocity_layers=frame_layers(run_dir, all_frames, velocity_layer_path))

@@ -10,7 +10,6 @@ simulations' state to `RUN/checkpoint.npz` (kdsm.checkpoint), from which a rerun
 from __future__ import annotations
 
 import json
-import logging
 import os
 import time
 from contextlib import contextmanager
@@ -276,30 +275,41 @@ def _kinematic_target(ctx: FrameContext, target: np.ndarray, skinned: np.ndarray
     return hair
 
 
-def dynamic_frames(ctx: FrameContext, frames: list[int], cfg: dict, state: DynamicState | None = None):
-    """A time-dependent run's frames, in order in this process: yields (frame, body_vertices,
-    hair, kdsm_vertices, stats, timer) per frame. In the dynamic-mesh modes the skinned KDSM
-    drives the dynamic KDSM, through which the hair is reconstructed (and, written out as the
-    frame's KDSM); in the strand modes that hair is the target of the hair simulation. Both
-    simulations start at rest on the first frame (unless `state` holds them, restored from a
-    checkpoint) and carry their state to the next, in `state`."""
-    from kdsm import dynamics
+class DynamicHairSolver:
+    """The frame solver of a time-dependent hair run (kdsm.sequence): in the dynamic-mesh
+    modes the skinned KDSM drives the dynamic KDSM, through which the hair is reconstructed
+    (and, written out as the frame's KDSM); in the strand modes that hair is the target of the
+    hair simulation. Both simulations start at rest on the first frame (unless restored from a
+    checkpoint) and carry their state to the next, in `state` (a DynamicState)."""
 
-    dt = 1.0 / ctx.body.fps
-    state = state if state is not None else DynamicState()
-    blend = None
-    if cfg.get("blend"):
-        from kdsm.blend import RootTipBlend
+    def __init__(self, ctx: FrameContext, cfg: dict, state: DynamicState | None = None):
+        self.ctx, self.cfg = ctx, cfg
+        self.state = state if state is not None else DynamicState()
+        self.dt = 1.0 / ctx.body.fps
+        self.blend = None
+        if cfg.get("blend"):
+            from kdsm.blend import RootTipBlend
 
-        blend = RootTipBlend(ctx.groom, ctx.rest_lengths, cfg["blend"])
-    skinned_kdsm = {}
+            self.blend = RootTipBlend(ctx.groom, ctx.rest_lengths, cfg["blend"])
 
-    def deform(frame, skinned):
-        skinned_kdsm[frame] = skinned  # the KDSM target of the root-to-tip blend
-        state.mesh, x, stats = dynamics.follow(state.mesh, ctx.kdsm, cfg["mesh"], frame, skinned, dt)
-        return x, stats
+    def export(self) -> dict:
+        return self.state.export()
 
-    for f in frames:
+    def restore(self, ck) -> None:
+        self.state.restore(ck, self.ctx, self.cfg)
+
+    def compute(self, f: int):
+        """Frame `f` (the next in order): (body_vertices, hair, kdsm_vertices, stats, timer)."""
+        from kdsm import dynamics
+
+        ctx, cfg, state, dt = self.ctx, self.cfg, self.state, self.dt
+        skinned_kdsm = {}
+
+        def deform(frame, skinned):
+            skinned_kdsm[frame] = skinned  # the KDSM target of the root-to-tip blend
+            state.mesh, x, stats = dynamics.follow(state.mesh, ctx.kdsm, cfg["mesh"], frame, skinned, dt)
+            return x, stats
+
         t = _Timer()
         body_vertices, hair, kdsm_vertices, stats = compute_frame(ctx, f, t, deform if dynamics.uses_mesh(cfg) else None)
         target = hair  # the hair the KDSM (dynamic in the mesh modes) carries: the strands' target
@@ -317,41 +327,31 @@ def dynamic_frames(ctx: FrameContext, frames: list[int], cfg: dict, state: Dynam
             "substeps": int(report["substeps"]),
             "collision_depth_corrected": float(report["max_penetration"]),
         })
-        if blend is not None:
+        if self.blend is not None:
             with t.stage("root_tip_blend"):
-                hair = blend.apply(_kinematic_target(ctx, target, skinned_kdsm.pop(f, None), blend, body_vertices),
-                                   target, hair)
-        skinned_kdsm.clear()
-        yield f, body_vertices, hair, kdsm_vertices, stats, t
+                hair = self.blend.apply(_kinematic_target(ctx, target, skinned_kdsm.pop(f, None), self.blend,
+                                                          body_vertices), target, hair)
+        return body_vertices, hair, kdsm_vertices, stats, t
+
+    def frame(self, f: int, run_dir: Path) -> dict:
+        """Computes frame `f` and writes its layer, preview and stats into `run_dir`."""
+        return write_frame(self.ctx, run_dir, f, *self.compute(f))
+
+
+def dynamic_frames(ctx: FrameContext, frames: list[int], cfg: dict, state: DynamicState | None = None):
+    """A time-dependent run's frames (DynamicHairSolver), in order in this process, nothing
+    written: yields (frame, body_vertices, hair, kdsm_vertices, stats, timer) per frame."""
+    solver = DynamicHairSolver(ctx, cfg, state)
+    for f in frames:
+        yield (f, *solver.compute(f))
 
 
 def run_dynamic_frames(ctx: FrameContext, run_dir: str | os.PathLike, frames: list[int], cfg: dict,
                        on_done=None) -> list[dict]:
-    """A time-dependent run (see `dynamic_frames`) over consecutive `frames`, each frame
-    written as it is computed and followed by `scene.usdc` of the frames so far (value clips
-    over the rest layer, which must exist) and a checkpoint (kdsm.checkpoint); a run directory
-    holding a checkpoint of the same run continues after its frame. Returns the stats of the
-    frames computed here."""
-    from kdsm import checkpoint
+    """A time-dependent hair run over consecutive `frames` in `run_dir` (kdsm.sequence): each
+    frame written as it is computed, then `scene.usdc` of the frames so far and a checkpoint;
+    a run directory holding a checkpoint of the same run continues after its frame. Returns
+    the stats of the frames computed here."""
+    from kdsm.sequence import run_in_order
 
-    run_dir = Path(run_dir)
-    state = DynamicState()
-    ck = checkpoint.resume_point(run_dir, frames)
-    todo = frames
-    if ck is not None:
-        state.restore(ck, ctx, cfg)
-        todo = [f for f in frames if f > ck.frame]
-        logging.getLogger("kdsm").warning("%s: resuming after frame %d (its checkpoint), %d of %d frames left",
-                                          run_dir, ck.frame, len(todo), len(frames))
-    out = []
-    from kdsm.io.usd import write_clip_stage
-
-    for f, body_vertices, hair, kdsm_vertices, stats, t in dynamic_frames(ctx, todo, cfg, state):
-        out.append(write_frame(ctx, run_dir, f, body_vertices, hair, kdsm_vertices, stats, t))
-        # The stage of the frames done so far, so it opens while the run goes on.
-        write_clip_stage(run_dir / "scene.usdc", frame_layers(run_dir, [g for g in frames if g <= f]),
-                         fps=ctx.body.fps)
-        checkpoint.save(run_dir, f, frames[0], state.export())
-        if on_done is not None:
-            on_done(out[-1])
-    return out
+    return run_in_order(run_dir, DynamicHairSolver(ctx, cfg), frames, ctx.body.fps, on_done)

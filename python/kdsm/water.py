@@ -123,26 +123,28 @@ def _apply_solid(sim, solid: Solid | None, n: int) -> None:
         sim.set_solid(np.ascontiguousarray(solid.phi, np.float64), np.ascontiguousarray(solid.velocity, np.float64))
 
 
-def simulate(scene: WaterScene, frames: int | None = None, on_frame: Callable | None = None,
-             forcing: Callable | None = None, resume=None) -> list[dict]:
-    """Runs `scene` for `frames` (default all); calls on_frame(frame, sim, solid, stats) after
-    each. Frame 0 is the initial state. `forcing(frame, sim, solid)`, when given, runs before
-    each frame's advance so a coupling can call sim.set_forcing(...); it may return a dict, or
-    a function (sim, stats) -> dict called after the advance, merged into that frame's stats.
-    `resume`: a kdsm.checkpoint.Checkpoint with the solver's state (part "water") after its
-    frame, to continue from. Returns the per-frame stats of the frames run."""
-    n = int(np.prod(scene.dims))
-    sim = make_sim(scene)
-    total = frame_count(scene, frames)
-    first = 0
-    if resume is not None:
-        sim.set_state(resume.part("water"))
-        first = resume.frame + 1
-    out = []
-    for f in range(first, total):
+class WaterRun:
+    """The frame solver of a water run (kdsm.sequence): the solver of `scene` at its initial
+    state, advanced frame by frame with the scene's solids and `forcing` (see `simulate`);
+    `on_frame(frame, sim, solid, stats)` writes a frame's files in a run directory."""
+
+    def __init__(self, scene: WaterScene, forcing: Callable | None = None, on_frame: Callable | None = None):
+        self.scene, self.forcing, self.on_frame = scene, forcing, on_frame
+        self.sim = make_sim(scene)
+        self.cells = int(np.prod(scene.dims))
+
+    def export(self) -> dict:
+        return {"water": self.sim.state()}
+
+    def restore(self, ck) -> None:
+        self.sim.set_state(ck.part("water"))
+
+    def advance(self, f: int) -> tuple[dict, Solid | None]:
+        """Frame `f` (the next in order; frame 0 is the initial state): its stats and solid."""
+        sim, scene = self.sim, self.scene
         solid = scene.solids(f) if scene.solids else None
-        _apply_solid(sim, solid, n)
-        extra = forcing(f, sim, solid) if forcing else None
+        _apply_solid(sim, solid, self.cells)
+        extra = self.forcing(f, sim, solid) if self.forcing else None
         t0 = time.perf_counter()
         if f == 0:
             st = {"substeps": 0, "pressure_iterations": 0, "max_pressure_iterations": 0, "max_residual": 0.0,
@@ -154,9 +156,34 @@ def simulate(scene: WaterScene, frames: int | None = None, on_frame: Callable | 
         st["time_s"] = time.perf_counter() - t0
         if extra is not None:
             st.update(extra(sim, st) if callable(extra) else extra)
+        return st, solid
+
+    def frame(self, f: int, run_dir: Path) -> dict:
+        st, solid = self.advance(f)
+        self.on_frame(f, self.sim, solid, st)
+        return st
+
+
+def simulate(scene: WaterScene, frames: int | None = None, on_frame: Callable | None = None,
+             forcing: Callable | None = None, resume=None) -> list[dict]:
+    """Runs `scene` for `frames` (default all) in memory, nothing written; calls
+    on_frame(frame, sim, solid, stats) after each. Frame 0 is the initial state.
+    `forcing(frame, sim, solid)`, when given, runs before each frame's advance so a coupling
+    can call sim.set_forcing(...); it may return a dict, or a function (sim, stats) -> dict
+    called after the advance, merged into that frame's stats. `resume`: a
+    kdsm.checkpoint.Checkpoint with the solver's state (part "water") after its frame, to
+    continue from. Returns the per-frame stats of the frames run."""
+    run = WaterRun(scene, forcing)
+    first = 0
+    if resume is not None:
+        run.restore(resume)
+        first = resume.frame + 1
+    out = []
+    for f in range(first, frame_count(scene, frames)):
+        st, solid = run.advance(f)
         out.append(st)
         if on_frame:
-            on_frame(f, sim, solid, st)
+            on_frame(f, run.sim, solid, st)
     return out
 
 
@@ -175,9 +202,10 @@ def run_water(scene: WaterScene, out_dir, frames: int | None = None, levelset: b
     (`width` x `height`: the water drawn as water in its tank, with the body). Returns the
     stats dictionary."""
     from kdsm import checkpoint
-    from kdsm.frames import frame_layer_path, frame_layers, frame_stats_path, write_json
-    from kdsm.io.usd import write_clip_stage, write_water_frame_layer, write_water_rest_layer
+    from kdsm.frames import frame_layer_path, frame_stats_path, write_json
+    from kdsm.io.usd import write_water_frame_layer, write_water_rest_layer
     from kdsm.pipeline import RUN_FORMAT, _prepare_run_dir
+    from kdsm.sequence import run_in_order
 
     run_dir = Path(out_dir)
     n = frame_count(scene, frames)
@@ -189,7 +217,6 @@ def run_water(scene: WaterScene, out_dir, frames: int | None = None, levelset: b
         "levelset": levelset,
         "forcing": checkpoint.describe(forcing), "extra_stats": checkpoint.describe(extra_stats)}))
     _prepare_run_dir(run_dir, identity, overwrite)
-    ck = checkpoint.resume_point(run_dir, list(range(n)))
     picks = {int(round(i * (n - 1) / max(previews - 1, 1))) for i in range(previews)} if previews else set()
     lo = np.asarray(scene.origin, float)
     box = (lo, lo + scene.h * np.asarray(scene.dims, float))
@@ -219,10 +246,8 @@ def run_water(scene: WaterScene, out_dir, frames: int | None = None, levelset: b
             preview.write_png(run_dir / f"preview_{f:04d}.png", image)
             st["preview_s"] = time.perf_counter() - t0
         write_json(frame_stats_path(run_dir, f), st)
-        write_clip_stage(run_dir / "scene.usdc", frame_layers(run_dir, range(f + 1)), fps=scene.fps)
-        checkpoint.save(run_dir, f, 0, {"water": sim.state()})
 
-    simulate(scene, n, on_frame, forcing, resume=ck)
+    run_in_order(run_dir, WaterRun(scene, forcing, on_frame), list(range(n)), scene.fps)
     stats = {"scene": scene.name, "grid": {"dims": list(scene.dims), "h": scene.h, "origin": list(scene.origin)},
              **(extra_stats or {}), "frames": [json.loads(frame_stats_path(run_dir, f).read_text()) for f in range(n)]}
     write_json(run_dir / "stats.json", stats)

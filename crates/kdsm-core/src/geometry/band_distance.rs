@@ -1,7 +1,7 @@
 //! Signed distance to a body in a narrow band: exact (closest point, pseudonormal sign) within
 //! `band` of the surface, and beyond it only the side (by the fast winding number) with the
 //! band as a lower bound of the distance. A moving solid in the water grid needs no more
-//! (docs/design.md, "Water"): the solver reads its level set's value near the surface (face
+//! (docs/design.md §3.8): the solver reads its level set's value near the surface (face
 //! fractions, extrapolation, markers pushed out) and only its sign further away, and a
 //! closest-point search far from the surface costs most of an exact signed distance field.
 use rayon::prelude::*;
