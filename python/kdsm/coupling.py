@@ -508,7 +508,7 @@ def run_coupled(scene: CoupledScene, out_dir, frames: int | None = None, water: 
     the same hair stages without water (dry, for comparison). `previews` frames, evenly
     spaced, also go to `preview_NNNN.png` (`width` x `height`). Returns the stats."""
     from kdsm.io.usd import write_clip_stage, write_rest_layer
-    from kdsm.pipeline import _prepare_run_dir, _write_velocities
+    from kdsm.pipeline import _prepare_run_dir, _progress, _write_velocities
 
     total = min(scene.water.frames, scene.spec.body.frame_count)
     n = total if frames is None else min(int(frames), total)
@@ -540,7 +540,12 @@ def run_coupled(scene: CoupledScene, out_dir, frames: int | None = None, water: 
         camera = preview.frame_camera(lo, hi, width, height)
     all_frames = list(range(n))
     run.picks, run.camera = set(picks), camera
-    run_in_order(run_dir, run, all_frames, run.fps)
+    progress = _progress(n, scene.name)
+    try:
+        run_in_order(run_dir, run, all_frames, run.fps, on_done=lambda st: progress.advance(
+            st["frame"] + 1, f"water {st['water_volume']:.4f} m³, {st['wet_particles']:,} wet particles"))
+    finally:
+        progress.close()
     _write_velocities(run_dir, all_frames, run.fps)
     write_clip_stage(run_dir / "scene.usdc", frame_layers(run_dir, all_frames), fps=run.fps,
                      velocity_layers=frame_layers(run_dir, all_frames, velocity_layer_path))

@@ -204,7 +204,7 @@ def run_water(scene: WaterScene, out_dir, frames: int | None = None, levelset: b
     from kdsm import checkpoint
     from kdsm.frames import frame_layer_path, frame_stats_path, write_json
     from kdsm.io.usd import write_water_frame_layer, write_water_rest_layer
-    from kdsm.pipeline import RUN_FORMAT, _prepare_run_dir
+    from kdsm.pipeline import RUN_FORMAT, _prepare_run_dir, _progress
     from kdsm.sequence import run_in_order
 
     run_dir = Path(out_dir)
@@ -247,7 +247,12 @@ def run_water(scene: WaterScene, out_dir, frames: int | None = None, levelset: b
             st["preview_s"] = time.perf_counter() - t0
         write_json(frame_stats_path(run_dir, f), st)
 
-    run_in_order(run_dir, WaterRun(scene, forcing, on_frame), list(range(n)), scene.fps)
+    progress = _progress(n, scene.name)
+    try:
+        run_in_order(run_dir, WaterRun(scene, forcing, on_frame), list(range(n)), scene.fps,
+                     on_done=lambda st: progress.advance(st["frame"] + 1, f"water {st['water_volume']:.4f} m³"))
+    finally:
+        progress.close()
     stats = {"scene": scene.name, "grid": {"dims": list(scene.dims), "h": scene.h, "origin": list(scene.origin)},
              **(extra_stats or {}), "frames": [json.loads(frame_stats_path(run_dir, f).read_text()) for f in range(n)]}
     write_json(run_dir / "stats.json", stats)
