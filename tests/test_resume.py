@@ -138,8 +138,12 @@ def test_a_run_killed_after_frame_k_resumes_to_the_uninterrupted_result(kind, ki
     moving = "/World/Hair" if kind == "dynamic" else "/World/Water"
     assert len(stage.GetPrimAtPath(moving).GetAttribute("points").Get(k)) > 0
     del stage
+    # A kill in the middle of an atomic write leaves its temporary file; the rerun removes it.
+    stale = out / "frames" / f".{k + 1:04d}.usdc.4242.tmp.usdc"
+    stale.write_bytes(b"cut short")
     assert run_subprocess(kind, out) == 0
     assert checkpoint.load(out).frame == FRAMES[kind] - 1
+    assert not [p.name for d in (out, out / "frames") for p in d.glob(".*tmp*")]
     assert_same_run(uninterrupted(kind), out)
 
 

@@ -175,12 +175,23 @@ def _read_identity(run_dir: Path) -> dict | None:
         return None
 
 
+def _remove_partial_files(run_dir: Path) -> None:
+    """Removes the temporary files (`.NAME...tmp...`, every atomic write's) that a run killed
+    mid-write left in `run_dir` and its `frames/`: the rerun writes those files again."""
+    stale = [p for d in (run_dir, run_dir / "frames") if d.is_dir() for p in d.glob(".*tmp*") if p.is_file()]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    if stale:
+        log.info("%s: removed %d partial file(s) of the interrupted run", run_dir, len(stale))
+
+
 def _prepare_run_dir(run_dir: Path, identity: dict, overwrite: bool) -> None:
     marker = run_dir / "run.json"
     if run_dir.exists():
         if marker.exists():
             old = _read_identity(run_dir)
             if old == identity:
+                _remove_partial_files(run_dir)
                 return
             if not overwrite:
                 raise KdsmError(f"{run_dir}: holds a different run (scene {old.get('scene') if old else '?'}, other "
