@@ -42,8 +42,8 @@ def zalesak_table(resolutions=(50, 100)):
 
 
 def dam_break_table(cells_per_a=10):
-    a = 0.2
-    s = dam_break.build(a=a, cells_per_a=cells_per_a, duration=0.45)
+    s = dam_break.build(cells_per_a=cells_per_a, duration=0.45)
+    a = s.h * cells_per_a  # the column width, m
     fronts = []
     water.simulate(s, on_frame=lambda f, sim, solid, st: fronts.append(dam_break.front_position(sim.phi(), s.dims, s.h)))
     T = np.arange(len(fronts)) / s.fps * np.sqrt(2 * 9.81 / a)

@@ -220,9 +220,9 @@ def test_bad_coupling_input_names_the_field():
 
 
 def tiny_bear_water():
-    from kdsm.scenes import bear_water
+    from kdsm import scenes
 
-    scene = bear_water.build(scale=0.0005, frames=3, grid_scale=0.5)
+    scene = scenes.build_coupled("bear-water", scale=0.0005, grid_scale=0.5, frames=3)
     # A clumped "sagged" style instead of the settled one keeps the test fast.
     scene.spec.body.extras["styles"]["makers"]["sagged"] = {"maker": "clump", "knot": 0.5, "count": 40,
                                                             "render": {"colour": (0.22, 0.15, 0.10)}}
@@ -294,9 +294,9 @@ def test_a_triggered_strand_is_simulated_and_an_untriggered_one_is_not():
 
 
 def test_the_body_solid_near_the_body_equals_the_full_mesh_solid():
-    from kdsm.scenes import pool
+    from kdsm.water_solids import sphere_mesh
 
-    v, t = pool._sphere(0.2)
+    v, t = sphere_mesh(0.2)
     c = water.cell_centers((12, 12, 12), 0.05, (-0.3, -0.3, -0.3))
     prev = v - np.float32(0.01)
     full = water.mesh_solid(c, v + 0.05, t, prev + 0.05, 24.0, 0.125)

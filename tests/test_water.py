@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pxr import Usd, UsdGeom
 
-from kdsm import _core, water
-from kdsm.scenes import dam_break, pool, zalesak
+from kdsm import _core, scenes, water
+from kdsm.scenes import dam_break, zalesak
 
 CLOSED = ["closed"] * 6
 
@@ -88,9 +88,9 @@ def test_dam_break_front_advances_like_martin_and_moyce():
 
 
 def test_pool_run_writes_the_water_mesh_and_stats(tmp_path):
-    scene = pool.build(scale=0.4, frames=4)
+    scene = scenes.build_water("pool", 0.4)
     out = tmp_path / "pool"
-    stats = water.run_water(scene, out, levelset=True)
+    stats = water.run_water(scene, out, frames=4, levelset=True)
     assert (out / "levelset" / "0003.npz").exists()
     saved = json.loads((out / "stats.json").read_text())
     assert saved["frames"] == stats["frames"] and len(saved["frames"]) == 4

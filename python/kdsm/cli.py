@@ -110,12 +110,6 @@ def _water_scenes() -> list[str]:
     return scenes.water_names()
 
 
-def _coupled_scenes() -> list[str]:
-    from kdsm import scenes
-
-    return scenes.coupled_names()
-
-
 def _whale_drag(sf, value: str) -> None:
     """--whale-drag off|on|STRENGTH over a scene file's [hairless] strength."""
     if value == "on":
@@ -218,14 +212,6 @@ def main(argv: list[str] | None = None) -> int:
             if args.whale_drag is not None:
                 _whale_drag(sf, args.whale_drag)
             return _run_file(sf, args, frames, out)
-        if args.scene in _coupled_scenes():
-            from kdsm import coupling
-
-            cs = scenes.build_coupled(args.scene, args.scale if args.scale is not None else scenes.demo_scale(args.scene))
-            print(coupling.summary(coupling.run_coupled(cs, out, frames=args.frames,
-                                                        previews=0 if args.no_preview else 4,
-                                                        overwrite=args.overwrite), out))
-            return 0
         if args.scene in _water_scenes():
             from kdsm import water
 

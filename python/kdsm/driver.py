@@ -5,13 +5,16 @@ describes, for every mode and section (docs/design.md, "The run driver").
     run or a hairless water run) -> the run directory
 
 What a scene file asks for decides the frame solver:
+    [water], no body               water alone (its duration and fps)  (kdsm.water.run_water)
     [water], no hair (+ [hairless]) water run, the body a moving solid (with hairless KDSM drag)
                                                                        (kdsm.water.run_water)
     [water] (+ [styles], [coupling]) coupled hair-in-water run         (kdsm.coupling.run_coupled)
     otherwise                      hair run: kinematic, styles, dynamic (kdsm.pipeline.run)
 A body comes from a file ([body] file, kdsm.inputs), a built-in body ([body] builtin,
-kdsm.scenes.bodies) or a built-in procedural scene ([scene] builtin, kdsm.scenes); the stage
-sections are the same for all three.
+kdsm.scenes.bodies, with or without its fur) or a built-in procedural scene ([scene] builtin,
+kdsm.scenes); the stage sections are the same for all three. The tank's other solids
+([[water.solids]], kdsm.water_solids) and pours ([[water.sources]]) come with [water]; in
+a run without hair, [scene] scale multiplies the water grid's resolution.
 """
 from __future__ import annotations
 
@@ -48,9 +51,12 @@ def _spec(sf: SceneFile):
     if sf.builtin is not None:
         return scenes.build(sf.builtin, scale=sf.scale, seed=sf.seed)
     if sf.body_builtin is not None:
-        spec = bodies.build(sf.body_builtin, scale=sf.scale, seed=sf.seed, frames=sf.body_frames,
-                            motion=sf.motion)
+        # Without its fur the body alone counts: the fewest strands bodies.build makes.
+        spec = bodies.build(sf.body_builtin, scale=sf.scale if sf.body_fur else 1e-12, seed=sf.seed,
+                            frames=sf.body_frames, motion=sf.motion)
         spec.name = sf.name or sf.path.stem
+        if not sf.body_fur:
+            spec.groom = None
         return spec
     from kdsm.inputs import load_inputs
 
@@ -82,12 +88,14 @@ def _stage_extras(sf: SceneFile, spec) -> None:
         extras["styles"] = {k: v for k, v in sf.styles.items() if k != "from_water"}
 
 
-def _water_scene(sf: SceneFile, name: str, frames: int, fps: float, solids=None):
-    """The kdsm.water.WaterScene of the [water] section: the tank's grid, still water up to
-    `fill` and the released `columns`."""
+def _water_scene(sf: SceneFile, name: str, frames: int, fps: float, body=None, w: dict | None = None):
+    """The kdsm.water.WaterScene of the [water] section `w` (default sf.water): the tank's
+    grid, still water up to `fill`, the released `columns`, the [[water.sources]] and, as
+    `solids(frame)`, the [[water.solids]] with `body(frame)` (a Solid) among them."""
     from kdsm.water import WaterScene, box_phi, cell_centers
+    from kdsm.water_solids import TankSolids, from_section
 
-    w = sf.water
+    w = sf.water if w is None else w
     lo, _ = w["box"]
     c = cell_centers(w["dims"], w["cell_size"], lo)
     phi = np.full(len(c), np.inf)
@@ -95,9 +103,41 @@ def _water_scene(sf: SceneFile, name: str, frames: int, fps: float, solids=None)
         phi = np.minimum(phi, c[:, 1] - w["fill"])
     for box in w["columns"]:
         phi = np.minimum(phi, box_phi(c, *box))
+    items = from_section(w["solids"])
+    solids = TankSolids(items, c, float(w["cell_size"]), fps, body) if items or body is not None else None
+    sources = tuple({k: (list(v) if isinstance(v, tuple) else v) for k, v in src.items()} for src in w["sources"])
     return WaterScene(name=name, dims=tuple(w["dims"]), h=float(w["cell_size"]), origin=tuple(lo),
-                      walls=tuple(w["walls"]), phi=phi, frames=frames, fps=fps, solids=solids,
+                      walls=tuple(w["walls"]), phi=phi, frames=frames, fps=fps, solids=solids, sources=sources,
                       params=dict(max_substeps=int(w["max_substeps"]), volume_correction=bool(w["volume_correction"])))
+
+
+def _hairless_grid(sf: SceneFile) -> dict:
+    """[water] of a run without hair at [scene] scale: the grid's resolution multiplied by it."""
+    from kdsm.sections import check_grid
+
+    w = sf.water
+    if sf.scale == 1.0:
+        return w
+    dims = check_grid(sf.path, "scene.scale", w["box"], w["cell_size"] / sf.scale)
+    return {**regrid(w, w["cell_size"] / sf.scale), "dims": dims}
+
+
+def has_hair(sf: SceneFile) -> bool:
+    """Whether the run has hair: a built-in scene, a groom, or a built-in body's fur (not with
+    body.fur = false or [hairless]); a body without hair is a solid in [water]."""
+    if sf.hairless is not None:
+        return False
+    return sf.builtin is not None or sf.groom is not None or sf.generate is not None or (
+        sf.body_builtin is not None and sf.body_fur)
+
+
+def _water_only(sf: SceneFile) -> Job:
+    """A scene file without a [body]: water alone, `duration` s at `fps`."""
+    w = sf.water
+    fps = 24.0 if w["fps"] is None else w["fps"]
+    name = sf.name or sf.path.stem
+    scene = _water_scene(sf, name, int(round(w["duration"] * fps)) + 1, fps, w=_hairless_grid(sf))
+    return Job("water", name, None, scene)
 
 
 def _coupled(sf: SceneFile, spec) -> Job:
@@ -129,7 +169,7 @@ def _body_in_water(sf: SceneFile, spec) -> Job:
     from kdsm.water import cell_centers
 
     body = spec.body
-    w, hl = sf.water, sf.hairless
+    w, hl = _hairless_grid(sf), sf.hairless
     name = sf.name or sf.path.stem
     c = cell_centers(w["dims"], w["cell_size"], w["box"][0])
     tri = np.ascontiguousarray(body.triangles, np.uint32)
@@ -141,7 +181,7 @@ def _body_in_water(sf: SceneFile, spec) -> Job:
     def solids(f: int):
         return body_solid(c, body_at(f), tri, body_at(f - 1) if f > 0 else None, body.fps, 2.5 * h, h)
 
-    scene = _water_scene(sf, name, body.frame_count, body.fps, solids)
+    scene = _water_scene(sf, name, body.frame_count, body.fps, solids if w["body_solid"] else None, w=w)
     if hl is None:
         return Job("water", name, spec, scene)
     settings = DragSettings(Keys(*map(tuple, zip(*hl["strength"]))), Keys(*map(tuple, zip(*hl["enabled"])), True),
@@ -159,6 +199,8 @@ def _body_in_water(sf: SceneFile, spec) -> Job:
 
 def job(sf: SceneFile) -> Job:
     """The run `sf` describes (bodies and grooms loaded, sections applied)."""
+    if sf.body is None and sf.builtin is None and sf.body_builtin is None:
+        return _water_only(sf)
     spec = _spec(sf)
     if sf.hairless is not None or (sf.water is not None and spec.groom is None):
         return _body_in_water(sf, spec)

@@ -70,6 +70,7 @@ _VEC3 = "vec3"
 _SCHEMA["scene"]["builtin"] = (str, False)
 _SCHEMA["scene"]["name"] = (str, False)
 _SCHEMA["body"] = {"file": (str, False), "builtin": (str, False), "motion": (str, False), "frames": (int, False),
+                   "fur": (bool, False),
                    "animation": (str, False), "fps": (_NUMBER, False),
                    "time_start": (_NUMBER, False), "time_end": (_NUMBER, False), "static": (bool, False),
                    "prim": (str, False), "scale": (_NUMBER, False)}
@@ -113,6 +114,7 @@ class SceneFile:
     body_builtin: str | None = None   # [body] builtin: a built-in body and its fur
     motion: str | None = None         # [body] motion of a built-in body
     body_frames: int | None = None    # [body] frames: a built-in body's animation length
+    body_fur: bool = True             # [body] fur: a built-in body with its fur (false: the body alone)
     dynamics: dict | None = None      # [hair] dynamics fields and [hair.mesh] (kdsm.sections.hair_dynamics)
     blend: dict | None = None         # [hair.blend] curves, or None
     styles: dict | None = None        # [styles] as a style config (kdsm.sections.styles_section)
@@ -177,7 +179,7 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
     if "builtin" in body:
         _builtin_body(path, body, groom, scene)
         return
-    for key in ("motion", "frames"):
+    for key in ("motion", "frames", "fur"):
         if key in body:
             raise KdsmError(f"{path}: body.{key}: only for a built-in body (body.builtin)")
     b = dict(body)
@@ -224,9 +226,11 @@ def _builtin_body(path: Path, body: dict, groom, scene: "SceneFile") -> None:
 
     if groom is not None:
         raise KdsmError(f"{path}: groom: a built-in body brings its own fur; drop [groom] or use body.file")
-    extra = [k for k in body if k not in ("builtin", "motion", "frames")]
+    extra = [k for k in body if k not in ("builtin", "motion", "frames", "fur")]
     if extra:
-        raise KdsmError(f"{path}: body.{extra[0]}: not used with body.builtin (only body.motion and body.frames are)")
+        raise KdsmError(f"{path}: body.{extra[0]}: not used with body.builtin (only body.motion, body.frames and "
+                        "body.fur are)")
+    scene.body_fur = body.get("fur", True)
     if "frames" in body and not 1 <= body["frames"] <= 100_000:
         raise KdsmError(f"{path}: body.frames: expected 1..100000 frames, found {body['frames']}")
     scene.body_frames = body.get("frames")
@@ -264,10 +268,32 @@ def _stage_sections(path: Path, data: dict, scene: "SceneFile") -> None:
         scene.hairless = sections.hairless_section(path, data["hairless"])
     if scene.styles is not None and scene.styles.get("from_water") and scene.water is None:
         raise KdsmError(f"{path}: styles.wetness.source: 'water' needs a [water] section")
+    _water_alone(path, data, scene)
     hair = scene.builtin is not None or scene.groom is not None or scene.generate is not None or (
-        scene.body_builtin is not None and scene.hairless is None)
+        scene.body_builtin is not None and scene.hairless is None and scene.body_fur)
     if scene.water is not None and hair and scene.hairless is None and scene.styles is None:
         raise KdsmError(f"{path}: styles: hair in [water] needs [styles] (at least a dry style) for its wet look")
+
+
+def _water_alone(path: Path, data: dict, scene: "SceneFile") -> None:
+    """A file without a body is water alone: [water] with its `duration` (and `fps`), and no
+    section about a body or hair; a file with a body takes its frame rate and length from
+    the body's animation instead."""
+    if scene.water is None:
+        return
+    bodiless = scene.builtin is None and scene.body is None and scene.body_builtin is None
+    if not bodiless:
+        for key in ("fps", "duration"):
+            if scene.water[key] is not None:
+                raise KdsmError(f"{path}: water.{key}: only for water without a [body] (the body's animation sets "
+                                "the frames)")
+        return
+    for section in ("hair", "styles", "coupling", "hairless", "kdsm", "groom"):
+        if section in data:
+            raise KdsmError(f"{path}: {section}: a scene without a [body] is water alone; [{section}] needs a [body]")
+    if scene.water["duration"] is None:
+        raise KdsmError(f"{path}: water.duration: required field is missing (water without a [body] runs this many "
+                        "seconds)")
 
 
 def load_scene_file(path: str | Path) -> SceneFile:
@@ -296,8 +322,9 @@ def load_scene_file(path: str | Path) -> SceneFile:
             _check_fields(path, section, value, known)
         elif section not in _STAGE_SECTIONS:
             _check_fields(path, section, value, _SCHEMA[section])
-    if "builtin" not in data.get("scene", {}) and "body" not in data:
-        raise KdsmError(f"{path}: scene.builtin: required field is missing (or give a [body] file)")
+    if "builtin" not in data.get("scene", {}) and "body" not in data and "water" not in data:
+        raise KdsmError(f"{path}: scene.builtin: required field is missing (or give a [body] file, or a [water] "
+                        "for water alone)")
 
     def get(section, key, default=None):
         return data.get(section, {}).get(key, default)

@@ -24,7 +24,10 @@ class Field:
     kind     "number", "int", "bool", "str", "vec3", "box" ([[x0,y0,z0],[x1,y1,z1]] m),
              "keys" (a number, or [[x, value], ...] with x increasing), "curve" (keys over
              the normalised arclength, x in [0, 1]), "strs" (a list of strings), "file"
-             (a path relative to the scene file), "table" (a sub-table, checked elsewhere)
+             (a path relative to the scene file), "table" (a sub-table, checked elsewhere),
+             "tables" (an array of tables, [[NAME]], each checked elsewhere), "point_keys"
+             (a point [x, y, z], or [[t, [x, y, z]], ...] with t increasing), "profile"
+             ([[z, y], ...] with z increasing)
     default  the value when the field is absent (None: absent stays None)
     lo, hi   inclusive bounds of a number (and of every value of keys); `open_lo` makes lo
              exclusive
@@ -67,6 +70,9 @@ def _expected(f: Field) -> str:
         "file": "the path of an existing file",
         "table": "a table",
         "boxes": "a list of boxes [[x0, y0, z0], [x1, y1, z1]]",
+        "tables": "an array of tables",
+        "point_keys": "[x, y, z], or a list of [t, [x, y, z]] pairs with increasing t",
+        "profile": "a list of [z, y] pairs with increasing z",
     }[f.kind]
 
 
@@ -151,6 +157,24 @@ def check(path: Path, where: str, f: Field, v):
         if not isinstance(v, dict):
             raise bad
         return v
+    if f.kind == "tables":
+        if not (isinstance(v, list) and all(isinstance(x, dict) for x in v)):
+            raise bad
+        return v
+    if f.kind == "point_keys":
+        if isinstance(v, list) and len(v) == 3 and all(_num(x) for x in v):
+            v = [[0.0, v]]
+        ok = isinstance(v, list) and v and all(
+            isinstance(k, list) and len(k) == 2 and _num(k[0]) and isinstance(k[1], list) and len(k[1]) == 3
+            and all(_num(x) and math.isfinite(x) for x in (k[0], *k[1])) for k in v)
+        if not ok or any(b[0] <= a[0] for a, b in zip(v, v[1:])):
+            raise bad
+        return [(float(t), tuple(float(x) for x in p)) for t, p in v]
+    if f.kind == "profile":
+        p = None if _num(v) else _pairs(v)
+        if p is None:
+            raise bad
+        return p
     raise AssertionError(f.kind)
 
 
@@ -376,14 +400,44 @@ WATER_FIELDS = {
     "box": Field("box", None, unit="m", doc="the tank: the water grid's extent"),
     "cell_size": Field("number", None, 0.0, open_lo=True, unit="m", doc="water grid cell edge"),
     "fill": Field("number", None, unit="m", doc="height of the still water surface at the first frame (+y)"),
-    "columns": Field("boxes", (), unit="m", doc="boxes of water released at the first frame (a pour)"),
+    "columns": Field("boxes", (), unit="m", doc="boxes of water released at the first frame"),
     "walls": Field("strs", ("closed", "closed", "closed", "open", "closed", "closed"),
                    doc="-x, +x, -y, +y, -z, +z: each 'closed' or 'open'"),
     "body_solid": Field("bool", True, doc="the body is a moving solid in the water"),
     "max_substeps": Field("int", 16, 1, 1000, doc="most solver substeps per frame (CFL)"),
     "volume_correction": Field("bool", True, doc="return the water the level set loses by a divergence source "
                                                  "(reported per frame as volume_correction)"),
+    "sources": Field("tables", (), doc="pours ([[water.sources]])"),
+    "solids": Field("tables", (), doc="solids in the tank besides the body ([[water.solids]])"),
+    "fps": Field("number", None, 0.0, open_lo=True, unit="1/s",
+                 doc="without a [body]: frames per second (default 24; with a body, the body's)"),
+    "duration": Field("number", None, 0.0, open_lo=True, unit="s",
+                      doc="without a [body]: the run's length, frames 0 .. round(duration × fps) (required there)"),
 }
+#: [[water.sources]]: a pour, a nozzle emitting water over a time window
+#: (kdsm-core water/sources.rs): rate = speed × π radius².
+SOURCE_FIELDS = {
+    "position": Field("vec3", None, unit="m", doc="centre of the nozzle, a disc facing along `velocity`"),
+    "radius": Field("number", None, 0.0, open_lo=True, unit="m", doc="radius of the nozzle's disc"),
+    "velocity": Field("vec3", None, unit="m/s", doc="velocity of the water leaving it (non-zero); with `rate`, "
+                                                    "only its direction counts"),
+    "rate": Field("number", None, 0.0, open_lo=True, unit="m³/s",
+                  doc="volume emitted per second; the speed is then rate / (π radius²) (default: the speed × π radius²)"),
+    "start": Field("number", 0.0, 0.0, unit="s", doc="time the nozzle opens"),
+    "end": Field("number", math.inf, 0.0, unit="s", doc="time it closes (after `start`; default: never)"),
+}
+SOLID_KINDS = ("sphere", "ground")
+#: [[water.solids]]: a sphere with a keyed centre, or a ground height profile (kdsm.water_solids).
+SOLID_FIELDS = {
+    "kind": Field("str", None, choices=SOLID_KINDS, doc="sphere: a ball moving along keys; ground: a height profile"),
+    "radius": Field("number", None, 0.0, open_lo=True, unit="m", doc="sphere: its radius"),
+    "position": Field("point_keys", None, unit="m", doc="sphere: its centre, or keys [[t, [x, y, z]], ...] (t in s), "
+                                                        "linear between keys and held outside them; its velocity is "
+                                                        "the keys' slope"),
+    "profile": Field("profile", None, unit="m", doc="ground: the height y along z, [[z, y], ...], linear between the "
+                                                    "points and flat beyond the ends"),
+}
+_SOLID_OPTIONS = {"sphere": ("radius", "position"), "ground": ("profile",)}
 
 
 def grid_dims(box, cell_size: float) -> tuple[int, int, int]:
@@ -392,20 +446,54 @@ def grid_dims(box, cell_size: float) -> tuple[int, int, int]:
     return tuple(max(1, int(round((hi[a] - lo[a]) / cell_size))) for a in range(3))
 
 
+def check_grid(path: Path, where: str, box, cell_size: float) -> tuple[int, int, int]:
+    """The grid's dims, or KdsmError: at least 2 cells along each axis (the solver's
+    stencils) and at most 20 M cells."""
+    dims = grid_dims(box, cell_size)
+    if min(dims) < 2 or math.prod(dims) > 20_000_000:
+        raise KdsmError(f"{path}: {where}: {cell_size:g} m makes a {'x'.join(map(str, dims))} grid; "
+                        "expected at least 2 cells along each axis and at most 20,000,000 cells in all")
+    return dims
+
+
+def _source(path: Path, where: str, table: dict, box) -> dict:
+    s = validate(path, where, table, SOURCE_FIELDS, required=("position", "radius", "velocity"))
+    if not any(s["velocity"]):
+        raise KdsmError(f"{path}: {where}.velocity: expected a non-zero velocity in m/s (the pour's direction), "
+                        f"found {list(s['velocity'])}")
+    if not s["end"] > s["start"]:
+        raise KdsmError(f"{path}: {where}.end: expected a time after start ({s['start']:g} s), found {s['end']:g}")
+    if not all(box[0][a] <= s["position"][a] <= box[1][a] for a in range(3)):
+        raise KdsmError(f"{path}: {where}.position: expected a point inside water.box {[list(c) for c in box]}, "
+                        f"found {list(s['position'])}")
+    return s
+
+
+def _solid(path: Path, where: str, table: dict) -> dict:
+    s = validate(path, where, table, SOLID_FIELDS, required=("kind",))
+    need = _SOLID_OPTIONS[s["kind"]]
+    for key in SOLID_FIELDS:
+        if key != "kind" and (s[key] is None) == (key in need):
+            what = "required field is missing" if key in need else (
+                f"not a field of kind {s['kind']!r} (its fields: {', '.join(need)})")
+            raise KdsmError(f"{path}: {where}.{key}: {what}")
+    return s
+
+
 def water_section(path: Path, table: dict) -> dict:
-    """The [water] section: box, cell_size, fill, columns (boxes), walls, body_solid, ...;
-    the grid must hold at most 20 M cells."""
+    """The [water] section: box, cell_size, fill, columns (boxes), walls, body_solid, sources
+    and solids (lists of validated tables), ...; the grid must have at least 2 cells along
+    each axis and at most 20 M cells."""
     w = validate(path, "water", table, WATER_FIELDS, required=("box", "cell_size"))
     if len(w["walls"]) != 6 or any(x not in WALLS for x in w["walls"]):
         raise KdsmError(f"{path}: water.walls: expected 6 of 'closed'/'open' (-x, +x, -y, +y, -z, +z), "
                         f"found {list(w['walls'])}")
-    dims = grid_dims(w["box"], w["cell_size"])
-    if min(dims) < 4 or math.prod(dims) > 20_000_000:
-        raise KdsmError(f"{path}: water.cell_size: {w['cell_size']:g} m makes a {'x'.join(map(str, dims))} grid; "
-                        "expected at least 4 and at most 20,000,000 cells in all")
-    w["dims"] = dims
-    if w["fill"] is None and not w["columns"]:
-        raise KdsmError(f"{path}: water: expected water.fill (a height in m) or water.columns (boxes), found neither")
+    w["dims"] = check_grid(path, "water.cell_size", w["box"], w["cell_size"])
+    w["sources"] = [_source(path, f"water.sources[{i}]", s, w["box"]) for i, s in enumerate(w["sources"])]
+    w["solids"] = [_solid(path, f"water.solids[{i}]", s) for i, s in enumerate(w["solids"])]
+    if w["fill"] is None and not w["columns"] and not w["sources"]:
+        raise KdsmError(f"{path}: water: expected water.fill (a height in m), water.columns (boxes) or "
+                        "[[water.sources]], found none")
     return w
 
 
@@ -473,6 +561,7 @@ def field_tables() -> dict[str, dict[str, Field]]:
     return {"hair": _hair_fields(), "hair.mesh": _mesh_fields(), "hair.blend": BLEND_FIELDS,
             "styles.makers.NAME": MAKER_FIELDS, "styles.makers.NAME.render": RENDER_FIELDS,
             "styles.wetness": WETNESS_FIELDS, "styles.speed": SPEED_FIELDS, "water": WATER_FIELDS,
+            "water.sources": SOURCE_FIELDS, "water.solids": SOLID_FIELDS,
             "coupling": _coupling_fields(), "hairless": HAIRLESS_FIELDS}
 
 

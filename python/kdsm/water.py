@@ -54,7 +54,9 @@ class Solid:
 class WaterScene:
     """A water scene: `dims` cells of `h` m from `origin`, `walls` (-x,+x,-y,+y,-z,+z, each
     "closed" or "open"), initial level set `phi` (N,) m with x fastest, `frames` at `fps`,
-    `solids(frame)` -> Solid or None, solver keyword options `params`."""
+    `solids(frame)` -> Solid or None, solver keyword options `params`, `sources`: pours,
+    each a dict of WaterSim.add_source's keywords (position m, radius m, velocity m/s, rate
+    m³/s or None, start s, end s)."""
 
     name: str
     dims: tuple[int, int, int]
@@ -67,6 +69,7 @@ class WaterScene:
     solids: Callable[[int], Solid | None] | None = None
     params: dict = field(default_factory=dict)
     description: str = ""
+    sources: tuple = ()
 
 
 def cell_centers(dims, h: float, origin) -> np.ndarray:
@@ -104,9 +107,12 @@ def mesh_solid(centers: np.ndarray, vertices: np.ndarray, triangles: np.ndarray,
 
 
 def make_sim(scene: WaterScene) -> "_core.WaterSim":
-    """The solver for `scene` at its initial state."""
-    return _core.WaterSim(tuple(scene.dims), scene.h, tuple(scene.origin), np.ascontiguousarray(scene.phi, np.float64),
-                          list(scene.walls), **scene.params)
+    """The solver for `scene` at its initial state, its sources added."""
+    sim = _core.WaterSim(tuple(scene.dims), scene.h, tuple(scene.origin), np.ascontiguousarray(scene.phi, np.float64),
+                         list(scene.walls), **scene.params)
+    for s in scene.sources:
+        sim.add_source(**s)
+    return sim
 
 
 def _apply_solid(sim, solid: Solid | None, n: int) -> None:

@@ -8,6 +8,7 @@ use kdsm_core::water::projection::PressurePreconditioner;
 use kdsm_core::water::grid::FaceField;
 use kdsm_core::water::particles::Particles;
 use kdsm_core::water::solver::{FrameReport, StepReport, WaterParams, WaterSolver, WaterState};
+use kdsm_core::water::sources::Source;
 use kdsm_core::water::surface::water_mesh;
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -222,6 +223,21 @@ impl WaterSim {
         }
         self.sim.forcing = f;
         Ok(())
+    }
+
+    /// add_source(position (3,) m, radius m, velocity (3,) m/s, rate m³/s or None, start s,
+    /// end s) -> its rate m³/s: a pour (kdsm_core::water::sources) open while start ≤ t < end.
+    /// Without `rate` it emits |velocity| π radius²; with it, velocity gives the direction and
+    /// the speed is rate / (π radius²). A bad value raises ValueError naming it.
+    #[pyo3(signature = (position, radius, velocity, rate = None, start = 0.0, end = f64::INFINITY))]
+    fn add_source(&mut self, position: [f64; 3], radius: f64, velocity: [f64; 3], rate: Option<f64>, start: f64, end: f64) -> PyResult<f64> {
+        let s = match rate {
+            Some(r) => Source::with_rate(position, radius, velocity, r, start, end),
+            None => Source::new(position, radius, velocity, start, end),
+        }
+        .map_err(PyValueError::new_err)?;
+        self.sim.sources.push(s);
+        Ok(s.rate())
     }
 
     /// set_velocity(u, v, w): face velocities (m/s) on the three face lattices, x fastest.

@@ -106,20 +106,22 @@ def water_names() -> list[str]:
 
 def build_water(name: str, scale: float = 1.0, drag=None):
     """Builds water scene `name` (`scale` multiplies its resolution) as a kdsm.water.WaterScene;
-    `drag` ("off", "on", a strength in 1/s) is whale-breach's hairless KDSM drag (default on)."""
-    from kdsm.scenes import dam_break, pool, whale_breach, zalesak
+    `drag` ("off", "on", a strength in 1/s) is whale-breach's hairless KDSM drag (default on).
+    `pool` and `dam-break` are their scene files (files/NAME.toml), whose [scene] scale is
+    the water grid's resolution."""
+    from kdsm.scenes import whale_breach, zalesak
 
     if drag is not None and name != "whale-breach":
         raise KeyError(f"drag: only the whale-breach scene has hairless KDSM drag, not {name!r}")
     if name == "whale-breach":
         return whale_breach.build(scale=scale, drag="on" if drag is None else drag)
-    if name == "pool":
-        return pool.build(scale=scale)
     if name == "zalesak":
         return zalesak.build(n=max(8, int(round(100 * scale))))
-    if name == "dam-break":
-        return dam_break.build(cells_per_a=max(4, int(round(10 * scale))))
-    raise KeyError(f"unknown water scene {name!r}; known: {', '.join(water_names())}")
+    if name not in water_names():
+        raise KeyError(f"unknown water scene {name!r}; known: {', '.join(water_names())}")
+    from kdsm import driver
+
+    return driver.job(scene_file(name, scale=scale)).scene
 
 
 # Hair in water (kdsm.coupling.CoupledScene, run by kdsm.coupling.run_coupled).
@@ -134,19 +136,18 @@ def coupled_names() -> list[str]:
     return list(_COUPLED_DESCRIPTIONS)
 
 
-def build_coupled(name: str, scale: float = 0.01, grid_scale: float = 1.0):
-    """Builds hair-in-water scene `name` (`scale`: hair counts, `grid_scale`: water resolution)
-    as a kdsm.coupling.CoupledScene."""
-    from kdsm.scenes import bear_water
-
-    if name == "bear-water":
-        return bear_water.build(scale=scale, grid_scale=grid_scale)
+def build_coupled(name: str, scale: float = 0.01, grid_scale: float = 1.0, frames: int | None = None):
+    """Builds hair-in-water scene `name` (its scene file files/NAME.toml) as a
+    kdsm.coupling.CoupledScene: `scale` hair counts, `grid_scale` the
+    water resolution, `frames` the body's animation length (default the file's)."""
     if name not in coupled_names():
         raise KeyError(f"unknown hair-in-water scene {name!r}; known: {', '.join(coupled_names())}")
     from kdsm import driver
 
     sf = scene_file(name, scale=scale)
     sf.water = driver.regrid(sf.water, sf.water["cell_size"] / grid_scale)
+    if frames is not None:
+        sf.body_frames = int(frames)
     return driver.job(sf).scene
 
 
@@ -177,7 +178,7 @@ def build(name: str, scale: float = 1.0, seed: int = 0) -> SceneSpec:
 
 #: `kdsm demo`'s scale of the procedural scenes that are not scene files (those keep theirs
 #: in [scene] scale); absent: 1.0.
-_DEMO_SCALE = {"bear-water": 0.005, "carpet": 0.5}
+_DEMO_SCALE = {"carpet": 0.5}
 #: What `--scale` multiplies, per scene kind.
 _SCALE_MEANS = {"hair": "hair counts", "water": "grid resolution", "coupled": "hair counts"}
 
@@ -193,9 +194,10 @@ def default_size(name: str) -> str:
     """`kdsm scenes`' line about the demo's default size and the paper-scale command."""
     kind = "water" if name in water_names() else "coupled" if name in coupled_names() else "hair"
     if name in file_names():
-        if scene_file(name).hairless is not None:
-            return "no hair: --scale does not apply; the water grid is the file's [water] cell_size"
-        kind = "hair"  # a scene file's scale is its hair count scale
+        from kdsm import driver
+
+        # A scene file's scale is its hair count scale, or without hair the water grid's resolution.
+        kind = "hair" if driver.has_hair(scene_file(name)) else "water"
     s = demo_scale(name)
     line = f"--scale {s:g} ({_SCALE_MEANS[kind]})"
     if name.startswith("bear") and s != 1.0:

@@ -8,10 +8,10 @@ from collections.abc import Callable
 
 
 def _bear_motions() -> dict[str, Callable]:
-    from kdsm.scenes import bear, bear_pour, bear_slosh, bear_water
+    from kdsm.scenes import bear, bear_pour, bear_slosh, bear_water, pool
 
     return {"trot": bear.animation, "stand": bear_pour.stand, "walk-out": bear_water.walk_out,
-            "shake": bear_slosh.shake}
+            "shake": bear_slosh.shake, "stand-trot": pool.stand_trot}
 
 
 def _registry() -> dict[str, tuple[Callable, Callable, int]]:

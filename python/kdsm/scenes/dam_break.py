@@ -1,11 +1,10 @@
 """Dam break (validation): a water column a wide and 2a high collapses in a closed tank
-(Martin & Moyce 1952, n² = 2), in a 3D slab a few cells thick. A validation scene: the volume
-correction is off, so the solver's own conservation is what is measured."""
+(Martin & Moyce 1952, n² = 2), in a 3D slab a few cells thick. The scene is the scene file
+`files/dam-break.toml` (water alone); this module holds the measured surge front it is
+checked against and the scene at other resolutions."""
 from __future__ import annotations
 
 import numpy as np
-
-from kdsm.water import WaterScene, box_phi, cell_centers
 
 # Surge front of Martin & Moyce (1952), Phil. Trans. R. Soc. A 244, 312-324, column of width a
 # and height 2a (n² = 2): T = t sqrt(2 g / a), Z = x / a. Checked against two public
@@ -17,15 +16,26 @@ MARTIN_MOYCE_T = np.array([0.41, 0.84, 1.19, 1.43, 1.63, 1.83, 1.98, 2.20, 2.32,
 MARTIN_MOYCE_Z = np.array([1.11, 1.22, 1.44, 1.67, 1.89, 2.11, 2.33, 2.56, 2.78, 3.00, 3.22, 3.44, 3.67, 3.89, 4.11])
 
 
-def build(a: float = 0.2, cells_per_a: int = 10, fps: float = 60.0, duration: float = 0.5) -> WaterScene:
-    h = a / cells_per_a
-    dims = (5 * cells_per_a, int(round(2.5 * cells_per_a)), 3)
-    c = cell_centers(dims, h, (0.0, 0.0, 0.0))
-    phi = box_phi(c, (-1.0, -1.0, -1.0), (a, 2 * a, 10.0))
-    return WaterScene(name="dam-break", dims=dims, h=h, origin=(0.0, 0.0, 0.0), walls=("closed",) * 6, phi=phi,
-                      frames=int(round(duration * fps)) + 1, fps=fps,
-                      params=dict(volume_correction=False),
-                      description="dam break: a x 2a column collapsing (Martin & Moyce 1952)")
+def column_width(water: dict) -> float:
+    """a, m: the width of the file's water column (its +x face; it starts past x = 0)."""
+    (lo, hi), = water["columns"]
+    return hi[0] - water["box"][0][0]
+
+
+def build(cells_per_a: int = 10, duration: float | None = None):
+    """The scene file's WaterScene with `cells_per_a` cells across the column (the slab kept
+    3 cells thick) and run for `duration` s (default the file's)."""
+    from kdsm import driver
+    from kdsm.scenes import scene_file
+
+    sf = scene_file("dam-break")
+    w = sf.water
+    h = column_width(w) / cells_per_a
+    (x0, y0, z0), (x1, y1, _) = w["box"]
+    sf.water = driver.regrid({**w, "box": ((x0, y0, z0), (x1, y1, z0 + 3 * h))}, h)
+    if duration is not None:
+        sf.water["duration"] = float(duration)
+    return driver.job(sf).scene
 
 
 def front_position(phi: np.ndarray, dims, h: float) -> float:

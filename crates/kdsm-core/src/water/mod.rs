@@ -7,7 +7,7 @@
 //! `reinit` (parallel fast sweeping), `extrapolation` (layered extension), `pcg`
 //! (preconditioned conjugate gradients, MIC(0)), `multigrid` (the MGPCG V-cycle
 //! preconditioner), `projection` (pressure projection), `forces` (gravity, external forces,
-//! implicit drag), `solver` (the step), `surface` (triangle mesh), `volume` (the volume
+//! implicit drag), `sources` (pours: nozzles that make water over a time window), `solver` (the step), `surface` (triangle mesh), `volume` (the volume
 //! budget of a step by phase and cause, and the volume correction).
 //! Units are SI (m, s, kg/m³); all solver state is f64.
 
@@ -22,6 +22,7 @@ pub mod pcg;
 pub mod projection;
 pub mod reinit;
 pub mod solver;
+pub mod sources;
 pub mod surface;
 pub mod volume;
 

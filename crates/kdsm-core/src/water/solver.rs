@@ -20,6 +20,7 @@ use super::level_set::water_volume;
 use super::particles::{ParticleParams, Particles, SolidMarkers};
 use super::projection::{classify, project, CellKind, PressurePreconditioner};
 use super::reinit::reinitialize;
+use super::sources::Source;
 use super::volume::{correction_divergence, open_wall_outflow, VolumeBudget};
 
 mod state;
@@ -185,6 +186,8 @@ pub struct WaterSolver {
     pub solid_vel: Vec<[f64; 3]>,
     /// Per-cell forcing (the coupling hook).
     pub forcing: Forcing,
+    /// Sources of water (pours), applied each substep their window is open (`sources`).
+    pub sources: Vec<Source>,
     /// Pressure unknown q = p Δt/(ρ h²) of the last solve, #cells (warm start).
     q: Vec<f64>,
     /// Distance cap of the narrow-band reinitialization, m.
@@ -222,6 +225,7 @@ impl WaterSolver {
             solid_phi,
             solid_vel: vec![[0.0; 3]; n],
             forcing: Forcing::default(),
+            sources: Vec::new(),
             q: vec![0.0; n],
             reinit_cap: 0.0,
             last_dt: 0.0,
@@ -251,7 +255,8 @@ impl WaterSolver {
     pub fn cfl_dt(&self) -> f64 {
         let solid = self.solid_vel.par_iter().zip(self.solid_phi.par_iter()).filter(|(_, s)| **s < 2.0 * self.grid.h).map(|(v, _)| v[0].abs().max(v[1].abs()).max(v[2].abs())).reduce(|| 0.0, f64::max);
         let g = (self.params.gravity[0].powi(2) + self.params.gravity[1].powi(2) + self.params.gravity[2].powi(2)).sqrt();
-        let u = self.vel.max_abs().max(solid) + (5.0 * self.grid.h * g).sqrt();
+        let pour = self.sources.iter().filter(|s| s.active(self.time)).map(|s| s.velocity.iter().fold(0.0f64, |m, v| m.max(v.abs()))).fold(0.0, f64::max);
+        let u = self.vel.max_abs().max(solid).max(pour) + (5.0 * self.grid.h * g).sqrt();
         self.params.cfl * self.grid.h / u.max(1e-12)
     }
 
@@ -283,6 +288,16 @@ impl WaterSolver {
 
     fn advance_interface_timed(&mut self, dt: f64, times: &mut PhaseTimes, budget: &mut VolumeBudget) -> usize {
         let clock = Instant::now();
+        // The open sources make their water first: the cause `sources`, in the set-up phase.
+        if self.sources.iter().any(|s| s.active(self.time)) {
+            let before = self.volume();
+            let round = self.steps;
+            for s in self.sources.iter().filter(|s| s.active(self.time)) {
+                let markers = self.params.use_particles.then_some((&mut self.particles, &self.params.particles));
+                s.apply(&self.grid, &mut self.phi, &mut self.vel, markers, round);
+            }
+            budget.sources += self.volume() - before;
+        }
         let v_set = self.volume();
         budget.solid += v_set - self.last_volume;
         self.extend_phi_into_solids();

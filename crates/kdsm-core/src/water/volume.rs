@@ -23,7 +23,7 @@ pub struct VolumeBudget {
     pub particles: f64,
     /// Phase: reinitialization of φ.
     pub reinit: f64,
-    /// Cause: water added by sources (none in this solver: always 0).
+    /// Cause: water added by sources (`sources`: the pours open during the step).
     pub sources: f64,
     /// Cause: water that left through open walls (positive: it left; enters the change with
     /// a minus sign).
