@@ -192,13 +192,17 @@ def test_every_packaged_scene_file_validates_and_is_in_examples():
     from kdsm.scene import load_scene_file
 
     names = scenes.file_names()
-    assert {"bear-blendshape", "mohawk-dynamic", "bear-pour", "whale-breach"} <= set(names)
+    assert {"bear-blendshape", "mohawk-dynamic", "bear-pour", "whale-breach", "bear-water", "pool",
+            "dam-break"} <= set(names)
     kinds = {}
     for n in names:
         sf = load_scene_file(REPO / "examples" / "builtin" / f"{n}.toml")
-        assert sf.body_builtin is not None  # a built-in body, the sections a user writes
-        kinds[n] = "water" if sf.hairless else "coupled" if sf.water else "hair"
+        # A built-in body with the sections a user writes, or water alone.
+        assert sf.body_builtin is not None or (sf.water is not None and sf.body is None and sf.builtin is None)
+        kinds[n] = "water" if sf.hairless or not sf.body_fur or sf.body_builtin is None else (
+            "coupled" if sf.water else "hair")
     assert kinds["bear-pour"] == "coupled" and kinds["whale-breach"] == "water" and kinds["bear-blendshape"] == "hair"
+    assert kinds["bear-water"] == "coupled" and kinds["pool"] == "water" and kinds["dam-break"] == "water"
 
 
 def test_docs_list_every_stage_field_as_the_code_has_it():
