@@ -38,7 +38,8 @@ RATE, START, END, FPS, H = 0.05, 0.1, 0.4, 24.0, 0.05
 
 def _nozzle_volume() -> float:
     """The water the nozzle holds, m³: its region (within 0.1 m of the vertical axis through
-    (0.25, 0.45, 0.25) and a cell of its plane) on the grid, by numpy."""
+    (0.25, 0.45, 0.25) and a cell of its plane, and the half ball of 0.1 m on its upper face)
+    on the grid, by numpy."""
     import numpy as np
 
     i = (np.arange(10) + 0.5) * H
@@ -46,6 +47,7 @@ def _nozzle_volume() -> float:
     z, y, x = np.meshgrid(i, j, i, indexing="ij")
     dr, da = np.hypot(x - 0.25, z - 0.25) - 0.1, np.abs(y - 0.45) - H
     d = np.minimum(np.maximum(dr, da), 0) + np.hypot(np.maximum(dr, 0), np.maximum(da, 0))
+    d = np.minimum(d, np.sqrt((x - 0.25) ** 2 + (y - 0.45 - H) ** 2 + (z - 0.25) ** 2) - 0.1)
     return float(np.clip(0.5 - d / H, 0, 1).sum() * H ** 3)
 
 
@@ -74,7 +76,7 @@ def test_a_pour_emits_its_rate_and_the_budget_and_the_correction_keep_it(pour):
     emitted = sum(f["volume_sources"] for f in fr[1:])
     nominal = RATE * (END - START) + _nozzle_volume()
     # rate × time and the nozzle's own water, and what the nozzle refills of the level set's
-    # diffusion there (measured +9 % with this 2-cell nozzle, 15-18 % with 4 cells).
+    # diffusion there (measured +6 % of that here, with a nozzle 2 cells in radius).
     assert nominal < emitted < 1.2 * nominal, (emitted, nominal)
     # The causes explain the change, and the correction (its target grows by the sources)
     # keeps the poured water.
@@ -127,7 +129,7 @@ BAD = [
     (POUR + "nozzle = 3\n", "water.sources[0].nozzle: unknown field (expected one of: position, radius"),
     (POUR.replace("position = [0.25, 0.45, 0.25]", "position = [0.25, 1.45, 0.25]"),
      "water.sources[0].position: expected a point inside water.box"),
-    (POUR.replace("rate = 0.02", "rate = 0"), "water.sources[0].rate: expected a number > 0, found 0"),
+    (POUR.replace("rate = 0.05", "rate = 0"), "water.sources[0].rate: expected a number > 0, found 0"),
     ('[[water.solids]]\nkind = "cube"\n', "water.solids[0].kind: expected one of 'sphere', 'ground', found 'cube'"),
     ('[[water.solids]]\nkind = "sphere"\nradius = 0.1\n', "water.solids[0].position: required field is missing"),
     ('[[water.solids]]\nkind = "ground"\nprofile = [[0.0, 0.1]]\nradius = 0.2\n',

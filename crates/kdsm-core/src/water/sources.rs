@@ -2,17 +2,18 @@
 //!
 //! A nozzle is a disc of radius r at `center` facing along its velocity v, given two cells of
 //! thickness on the grid: the region of points within r of the axis through `center` along v
-//! and within h of the disc's plane. Each substep inside the window, before the interface
+//! and within h of the disc's plane, its upstream face rounded by a half ball of radius r. Each substep inside the window, before the interface
 //! moves: the region becomes water (φ ← min(φ, φ_nozzle)), the faces of its cells take v, the
 //! air markers the new water covers are dropped and its cells are topped up with water
 //! markers. The interface advection then carries the nozzle's water out at v, and the region's
 //! trailing side, refilled at the next substep, is what the nozzle emits:
 //! rate = |v| π r² (m³/s), the volume a jet of the nozzle's cross-section carries at its
-//! speed. The first substep also fills the region itself (π r² · 2h), released with the rest
-//! when the window closes. What the region loses to the level set's numerical diffusion within
-//! a substep is refilled too: measured with a nozzle 4 cells in radius, it emits 15-18 % more
-//! than rate × time plus its own volume, and the jet loses about as much again (the volume
-//! budget's unexplained remainder; the volume correction returns it). A nozzle emits only
+//! speed. The first substep also fills the region itself (π r² · 2h + 2/3 π r³), released
+//! with the rest when the window closes. What the region loses to the level set's numerical
+//! diffusion within a substep is refilled too: measured, a nozzle emits 9 % (2 cells in
+//! radius) to 18 % (4 cells) more than rate × time plus its own volume, and the jet loses
+//! 27-47 % of rate × time again (the volume budget's unexplained remainder; the volume
+//! correction returns it). A nozzle emits only
 //! where the water it makes can leave into air: a submerged one pushes water at v but adds none.
 use rayon::prelude::*;
 
@@ -80,7 +81,11 @@ impl Source {
     }
 
     /// Signed distance (m, negative inside) from `p` to the nozzle's region of half-thickness
-    /// `half` m: a capped cylinder about the axis along the velocity.
+    /// `half` m: a capped cylinder about the axis along the velocity, its upstream face rounded
+    /// by a half ball of radius r. (A square rim there, refilled every substep, is what the
+    /// reinitialization rounds off; measured on a 0.05 m³/s pour into a closed tank, the half
+    /// ball halves the jet's unexplained loss with a nozzle 2 cells in radius, -96 % to -47 %
+    /// of rate × time, and lowers it with 4 cells, -38 % to -27 %.)
     pub fn distance(&self, p: [f64; 3], half: f64) -> f64 {
         let s = norm(self.velocity);
         let d = self.velocity.map(|x| x / s);
@@ -88,12 +93,15 @@ impl Source {
         let axial = q[0] * d[0] + q[1] * d[1] + q[2] * d[2];
         let radial = norm(std::array::from_fn(|a| q[a] - axial * d[a]));
         let (dr, da) = (radial - self.radius, axial.abs() - half);
-        dr.max(da).min(0.0) + (dr.max(0.0).powi(2) + da.max(0.0).powi(2)).sqrt()
+        let disc = dr.max(da).min(0.0) + (dr.max(0.0).powi(2) + da.max(0.0).powi(2)).sqrt();
+        // The ball's centre on the upstream face (axial = -half: upstream is against v).
+        let cap = norm(std::array::from_fn(|a| q[a] + half * d[a])) - self.radius;
+        disc.min(cap)
     }
 
     /// The cells (i, j, k ranges, inclusive-exclusive) that can hold points of the region.
     fn cell_box(&self, grid: &MacGrid) -> [(usize, usize); 3] {
-        let reach = self.radius + 3.0 * grid.h;
+        let reach = 2.0 * self.radius + 3.0 * grid.h;
         std::array::from_fn(|a| {
             let lo = ((self.center[a] - reach - grid.origin[a]) / grid.h).floor().max(0.0) as usize;
             let hi = (((self.center[a] + reach - grid.origin[a]) / grid.h).ceil().max(0.0) as usize).min(grid.dims[a]);
@@ -200,10 +208,11 @@ mod tests {
         assert!(Source::new([0.0; 3], 0.1, [0.0; 3], 0.0, 1.0).unwrap_err().starts_with("velocity"));
         assert!(Source::new([0.0; 3], 0.1, [0.0, -1.0, 0.0], 1.0, 0.5).unwrap_err().starts_with("end"));
         // The region: within r of the axis and h of the disc's plane.
-        // The region: within r of the axis and h of the disc's plane.
-        assert!(s.distance([0.05, -0.04, 0.0], 0.05) < 0.0 && s.distance([0.05, 0.06, 0.0], 0.05) > 0.0);
+        // The region: within r of the axis and h of the disc's plane, and the half ball upstream
+        // (+y: the water flows down).
+        assert!(s.distance([0.05, -0.04, 0.0], 0.05) < 0.0 && s.distance([0.05, -0.06, 0.0], 0.05) > 0.0);
         assert!((s.distance([0.3, 0.0, 0.0], 0.05) - 0.2).abs() < 1e-12);
-        assert!((s.distance([0.0, 0.2, 0.0], 0.05) - 0.15).abs() < 1e-12);
+        assert!((s.distance([0.0, 0.2, 0.0], 0.05) - 0.05).abs() < 1e-12);
     }
 
     #[test]
@@ -229,7 +238,7 @@ mod tests {
             }
             (w.volume() - v0, sources, unexplained, correction, outside)
         };
-        let (rate_time, nozzle) = (0.05 * 0.29, std::f64::consts::PI * 0.01 * 0.05);
+        let (rate_time, nozzle) = (0.05 * 0.29, std::f64::consts::PI * (0.01 * 0.05 + 2.0 / 3.0 * 0.001));
         for correction in [false, true] {
             let (gained, sources, unexplained, corrected, outside) = run(correction);
             assert_eq!(outside, 0.0, "nothing outside the window");
