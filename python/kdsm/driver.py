@@ -47,13 +47,18 @@ def _spec(sf: SceneFile):
 
     if sf.builtin is not None:
         return scenes.build(sf.builtin, scale=sf.scale, seed=sf.seed)
-    if sf.body_builtin is not None:
-        spec = bodies.build(sf.body_builtin, scale=sf.scale, seed=sf.seed, frames=sf.body_frames,
-                            motion=sf.motion)
-        spec.name = sf.name or sf.path.stem
-        return spec
-    from kdsm.inputs import load_inputs
+    from kdsm.inputs import kdsm_builder, load_groom, load_inputs
 
+    if sf.body_builtin is not None:
+        own_fur = sf.groom is None and sf.generate is None
+        spec = bodies.build(sf.body_builtin, scale=sf.scale, seed=sf.seed, frames=sf.body_frames,
+                            motion=sf.motion, fur=own_fur)
+        if not own_fur:
+            spec.groom = load_groom(sf, spec.body)
+        spec.name = sf.name or sf.path.stem
+        if sf.kdsm_box or sf.tet_mesh is not None:
+            spec.build_kdsm = kdsm_builder(sf)
+        return spec
     return load_inputs(sf)
 
 
@@ -62,7 +67,9 @@ def _set_dynamics(sf: SceneFile, spec, mode: str) -> None:
     body can be rerun in another; [hair.blend] and the region selection come with them."""
     from kdsm.dynamics import region_strands
 
-    d = {**sf.dynamics, "mode": mode, "modes": DYNAMIC_MODES, "blend": sf.blend}
+    d = {**sf.dynamics, "mode": mode, "modes": DYNAMIC_MODES, "blend": sf.blend, "colliders": sf.colliders}
+    if sf.body_builtin is not None and d["max_active"]:  # a count of hairs, scaled with the body's fur
+        d["max_active"] = max(1, round(d["max_active"] * sf.scale))
     regions = d.pop("simulate_regions")
     if regions:
         try:

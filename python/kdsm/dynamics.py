@@ -18,8 +18,12 @@ A scene asks for dynamics through `body.extras["dynamics"]`, a dict with
     mesh          dynamic KDSM settings (see MESH_DEFAULTS), needed by the dynamic-mesh modes
     mass          particle mass, kg (default 1e-5)
     max_active    most strands simulated at once (None: every strand, always active)
-    capsule       callable frame -> (a (3,), b (3,), radius m), a brushing object (optional)
+    colliders     moving capsules that push the simulated hairs out and wake the strands they
+                  touch (kdsm.sections.colliders_section: kind, radius m, keys [(t s, a (3,) m,
+                  b (3,) m), ...]); () for none
     contact_margin, deviation, settle_time, return_time   activation triggers (m, m, s, s)
+    active_from, active_until   the activation window, s of scene time (frame k at k / fps):
+                  strands are simulated only on frames inside it (None: open)
     guide_fraction, clump_fraction, guide_k, clump_k      hardbound / shape-preserving guides
                   and cluster centres (fractions of strands, stiffness N)
 """
@@ -43,9 +47,10 @@ MESH_DEFAULTS = {
 }
 
 DEFAULTS = {
-    "mode": "strands", "mass": 1e-5, "max_active": None, "capsule": None, "contact_margin": 0.004,
+    "mode": "strands", "mass": 1e-5, "max_active": None, "colliders": (), "contact_margin": 0.004,
     "deviation": 5e-4, "settle_time": 0.25, "return_time": 0.5, "guide_fraction": 0.0, "clump_fraction": 0.0,
-    "guide_k": 0.0414, "clump_k": 0.0, "gravity": -9.81, "max_substeps": 16,
+    "guide_k": 0.0414, "clump_k": 0.0, "gravity": -9.81, "max_substeps": 16, "active_from": None,
+    "active_until": None,
 }
 
 
@@ -224,29 +229,44 @@ class DynamicHair:
         kinds, guide, clump = _structure(groom, cfg)
         p = groom.particle_count
         max_active = -1 if cfg["max_active"] is None else int(cfg["max_active"])
+        window = (-np.inf if cfg.get("active_from") is None else float(cfg["active_from"]),
+                  np.inf if cfg.get("active_until") is None else float(cfg["active_until"]))
         self.sim = _core.HairSim(
             groom.strand_offsets, np.ascontiguousarray(groom.points, np.float32), np.full(p, float(cfg["mass"])),
             kinds, guide, float(cfg["guide_k"]), clump, float(cfg["clump_k"]), np.ascontiguousarray(targets, np.float32),
             max_active, float(cfg["contact_margin"]), float(cfg["deviation"]), float(cfg["settle_time"]),
-            float(cfg["return_time"]), float(cfg["gravity"]), int(cfg["max_substeps"]))
+            float(cfg["return_time"]), float(cfg["gravity"]), int(cfg["max_substeps"]), *window)
         self.kinds = kinds
 
-    def capsule_row(self, frame: int) -> np.ndarray:
-        """(C,13) float64: the brushing capsule moving from frame-1 to frame (empty when none)."""
-        cap = self.cfg.get("capsule")
-        if cap is None:
-            return np.zeros((0, 13), np.float64)
-        a0, b0, r = cap(frame - 1)
-        a1, b1, _ = cap(frame)
-        return np.array([[*a0, *a1, *b0, *b1, r]], np.float64)
+    def collider_rows(self, frame: int, frame_dt: float) -> np.ndarray:
+        """(C,13) float64: each collider moving from frame-1 to `frame` (a at both, b at both,
+        radius m), frames `frame_dt` s apart; empty without colliders."""
+        cols = self.cfg.get("colliders") or ()
+        a0, b0, r = capsules_at(cols, (frame - 1) * frame_dt)
+        a1, b1, _ = capsules_at(cols, frame * frame_dt)
+        return np.concatenate([a0, a1, b0, b1, r[:, None]], axis=1)
 
     def step(self, frame: int, targets: np.ndarray, frame_dt: float, body_vertices: np.ndarray,
              body_triangles: np.ndarray, thickness: float) -> tuple[np.ndarray, dict]:
-        """Advances to `frame` (the next frame in order): hair (P,3) float32 and the report
-        (active_strands, returning_strands, substeps, max_penetration, failed_solves)."""
-        return self.sim.step(np.ascontiguousarray(targets, np.float32), float(frame_dt), self.capsule_row(frame),
-                             np.ascontiguousarray(body_vertices, np.float32),
-                             np.ascontiguousarray(body_triangles, np.uint32), float(thickness))
+        """Advances to `frame` (the next frame in order, at scene time frame * frame_dt s):
+        hair (P,3) float32 and the report (active_strands, returning_strands, substeps,
+        max_penetration, failed_solves)."""
+        return self.sim.step(np.ascontiguousarray(targets, np.float32), float(frame_dt),
+                             self.collider_rows(frame, frame_dt), np.ascontiguousarray(body_vertices, np.float32),
+                             np.ascontiguousarray(body_triangles, np.uint32), float(thickness), frame * float(frame_dt))
+
+
+def capsules_at(colliders, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The capsule colliders at scene time `t` s: end points a, b (C,3) float64 m, linear
+    between their keys and held before the first and after the last, and radii (C,) m."""
+    a = np.zeros((len(colliders), 3))
+    b = np.zeros((len(colliders), 3))
+    for i, c in enumerate(colliders):  # a handful of colliders, a few keys each
+        times = np.array([k[0] for k in c["keys"]])
+        for end, out in ((1, a), (2, b)):
+            pts = np.array([k[end] for k in c["keys"]], np.float64)
+            out[i] = [np.interp(t, times, pts[:, d]) for d in range(3)]
+    return a, b, np.array([float(c["radius"]) for c in colliders], np.float64)
 
 
 def capsule_penetration(points: np.ndarray, a, b, radius: float) -> float:

@@ -1,4 +1,5 @@
-"""Fur on any body: roots scattered by area x density, strands grown in kdsm._core."""
+"""Fur on any body: roots scattered by area x density, strands grown in kdsm._core; the
+density can come from a box region of the rest pose (`region_density`)."""
 from __future__ import annotations
 
 import numpy as np
@@ -68,3 +69,20 @@ def generate_fur(
         widths=widths,
         attributes={"strand_length": lengths},
     )
+
+
+def region_density(vertices: np.ndarray, lo, hi, falloff) -> np.ndarray:
+    """(N,) float32 density in [0, 1] of the box `lo`..`hi` (3,) m over the rest `vertices`
+    (N,3): per axis, 0 outside and on the faces, ramping to 1 `falloff[axis]` m inside (a hard,
+    open box where the falloff is 0); the product over the three axes. Infinite bounds leave
+    an axis open. Computed in the vertices' float32, as the built-in bodies' fur was."""
+    v = np.asarray(vertices)
+    out = None
+    for k in range(3):
+        x, a, b, f = v[:, k], float(lo[k]), float(hi[k]), float(falloff[k])
+        if f > 0:
+            d = np.clip((x - a) / f, 0.0, 1.0) * np.clip((b - x) / f, 0.0, 1.0)  # an open side: inf -> 1
+        else:
+            d = ((x > a) & (x < b)).astype(v.dtype)
+        out = d if out is None else out * d
+    return np.ascontiguousarray(out, np.float32)

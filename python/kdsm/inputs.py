@@ -77,13 +77,25 @@ def load_body(sf: SceneFile) -> Body:
 
 
 def load_groom(sf: SceneFile, body: Body) -> Groom:
-    """The [groom] of a scene file: a BasisCurves file bound to the body, or generated fur."""
+    """The [groom] of a scene file: a BasisCurves file bound to the body, or generated fur (on
+    a built-in body, its counts multiplied by scene.scale as the body's own fur is)."""
     if sf.generate is not None:
-        from kdsm.fur import generate_fur
+        from kdsm.fur import generate_fur, region_density
 
         gen = dict(sf.generate)
         strands = gen.pop("strands")
         particles = gen.pop("particles", 10 * strands)
+        if sf.body_builtin is not None:
+            strands = max(1, round(strands * sf.scale))
+            particles = max(2 * strands, round(particles * sf.scale))
+        gen.setdefault("seed", sf.seed)
+        region = gen.pop("region", None)
+        if region is not None:
+            gen["density"] = region_density(body.rest_vertices, region["min"], region["max"], region["falloff"])
+            if not gen["density"].any():
+                raise KdsmError(f"{sf.path}: groom.generate.region: expected a box that holds some of the body's "
+                                f"vertices (the body spans {body.rest_vertices.min(axis=0).tolist()} .. "
+                                f"{body.rest_vertices.max(axis=0).tolist()} m), found none inside")
         if "comb" in gen:
             comb = np.asarray(gen["comb"], float)
             if not np.isfinite(comb).all() or np.linalg.norm(comb) == 0:
@@ -100,7 +112,7 @@ def load_groom(sf: SceneFile, body: Body) -> Groom:
 
     attributes: dict = {}
     points, offsets, widths = read_usd_curves(path, prim=g.get("prim"), time=g.get("time"), primvars=attributes)
-    scale = float(sf.body.get("scale", 1.0))
+    scale = float((sf.body or {}).get("scale", 1.0))  # the body file's units (a built-in body is in metres)
     points = points * scale
     widths = None if widths is None else widths * scale
     return bind_groom(path.name, body, points, offsets, widths, max_root_distance=g.get("max_root_distance"),
@@ -120,18 +132,27 @@ def load_inputs(sf: SceneFile) -> Inputs:
                             f"body {body.size():.3g} m across; expected a cell size of at least "
                             f"{body.size() / 300:.3g} m")
     groom = load_groom(sf, body) if (sf.groom is not None or sf.generate is not None) else None
-    builder = None
-    if sf.tet_mesh is not None:
-        from kdsm.io.meshes import kdsm_from_tets, read_tet_mesh
-
-        vertices, tets = read_tet_mesh(sf.tet_mesh)
-        vertices = (vertices * np.float32(sf.body.get("scale", 1.0))).astype(np.float32)
-        name = sf.tet_mesh.name
-
-        def from_tet_mesh(body, groom, cell_size=None):
-            return kdsm_from_tets(body, groom, vertices, tets, name=name)
-
-        builder = from_tet_mesh
-
     return Inputs(name=sf.name or sf.path.stem, body=body, groom=groom, kdsm_cell_size=sf.cell_size,
-                  build_kdsm=builder)
+                  build_kdsm=kdsm_builder(sf))
+
+
+def kdsm_builder(sf: SceneFile) -> Callable | None:
+    """The KDSM builder [kdsm] asks for instead of the lattice, f(body, groom, cell_size=) ->
+    (Kdsm, Embedding): a user tet mesh (in the body file's units), the box
+    (kdsm.box_kdsm), or None for the lattice."""
+    if sf.kdsm_box:
+        from kdsm.box_kdsm import box_kdsm
+
+        return box_kdsm
+    if sf.tet_mesh is None:
+        return None
+    from kdsm.io.meshes import kdsm_from_tets, read_tet_mesh
+
+    vertices, tets = read_tet_mesh(sf.tet_mesh)
+    vertices = (vertices * np.float32((sf.body or {}).get("scale", 1.0))).astype(np.float32)
+    name = sf.tet_mesh.name
+
+    def from_tet_mesh(body, groom, cell_size=None):
+        return kdsm_from_tets(body, groom, vertices, tets, name=name)
+
+    return from_tet_mesh

@@ -31,6 +31,7 @@
     [kdsm]
     cell_size = 0.03       # lattice cube edge, m (default: from the body and hair)
     tet_mesh = "cage.vtk"  # a user tet mesh (any format meshio reads) instead of the lattice
+    box = true             # or one box of 5 tets around the body and hair
 
     [hair]
     mode = "kinematic"     # or strands, dynamic-mesh, dynamic-mesh+strands (default: the scene's)
@@ -76,11 +77,13 @@ _SCHEMA["body"] = {"file": (str, False), "builtin": (str, False), "motion": (str
 _SCHEMA["groom"] = {"file": (str, False), "prim": (str, False), "time": (_NUMBER, False),
                     "max_root_distance": (_NUMBER, False), "generate": (dict, False)}
 _SCHEMA["kdsm"]["tet_mesh"] = (str, False)
+_SCHEMA["kdsm"]["box"] = (bool, False)
+_SCHEMA["colliders"] = {}  # [[colliders]]: an array of tables (kdsm.sections.colliders_section)
 _GENERATE: dict[str, tuple] = {
     "strands": (int, True), "particles": (int, False), "length": (_NUMBER, False),
     "length_jitter": (_NUMBER, False), "bend": (_NUMBER, False), "comb": (_VEC3, False), "curl": (_NUMBER, False),
     "curl_turns": (_NUMBER, False), "noise": (_NUMBER, False), "root_width": (_NUMBER, False),
-    "tip_ratio": (_NUMBER, False), "seed": (int, False),
+    "tip_ratio": (_NUMBER, False), "seed": (int, False), "region": (dict, False),
 }
 
 
@@ -109,6 +112,8 @@ class SceneFile:
     groom: dict | None = None         # validated [groom] fields (no "generate"), "file" resolved
     generate: dict | None = None      # validated [groom.generate] fields
     tet_mesh: Path | None = None
+    kdsm_box: bool = False            # [kdsm] box: one box of 5 tets instead of the lattice
+    colliders: tuple = ()             # [[colliders]] (kdsm.sections.colliders_section)
     velocities: bool = True
     body_builtin: str | None = None   # [body] builtin: a built-in body and its fur
     motion: str | None = None         # [body] motion of a built-in body
@@ -175,7 +180,9 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
         raise KdsmError(f"{path}: body: expected exactly one of body.file or body.builtin, found "
                         f"{'both' if 'file' in body else 'neither'}")
     if "builtin" in body:
-        _builtin_body(path, body, groom, scene)
+        _builtin_body(path, body, scene)
+        if groom is not None:  # the user's hair instead of the body's own fur
+            _groom(path, groom, scene)
         return
     for key in ("motion", "frames"):
         if key in body:
@@ -191,6 +198,11 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
         return  # a body without hair in water: no groom
     if groom is None:
         raise KdsmError(f"{path}: groom: a [groom] with a file or a [groom.generate] table is required with [body]")
+    _groom(path, groom, scene)
+
+
+def _groom(path: Path, groom: dict, scene: "SceneFile") -> None:
+    """Validates [groom] and [groom.generate] (with its region) into `scene`."""
     g = {k: v for k, v in groom.items() if k != "generate"}
     gen = groom.get("generate")
     if ("file" in g) == (gen is not None):
@@ -216,14 +228,16 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
             raise KdsmError(f"{path}: groom.generate.length_jitter: expected a fraction below 1, found "
                             f"{gen['length_jitter']}")
         scene.generate = dict(gen)
+        if "region" in gen:
+            from kdsm.sections import region_section
+
+            scene.generate["region"] = region_section(path, "groom.generate.region", gen["region"])
 
 
-def _builtin_body(path: Path, body: dict, groom, scene: "SceneFile") -> None:
-    """[body] builtin (and motion): a built-in body with its own fur."""
+def _builtin_body(path: Path, body: dict, scene: "SceneFile") -> None:
+    """[body] builtin (and motion): a built-in body with its own fur (replaced by a [groom])."""
     from kdsm.scenes import bodies
 
-    if groom is not None:
-        raise KdsmError(f"{path}: groom: a built-in body brings its own fur; drop [groom] or use body.file")
     extra = [k for k in body if k not in ("builtin", "motion", "frames")]
     if extra:
         raise KdsmError(f"{path}: body.{extra[0]}: not used with body.builtin (only body.motion and body.frames are)")
@@ -262,6 +276,10 @@ def _stage_sections(path: Path, data: dict, scene: "SceneFile") -> None:
         if data.get("groom") is not None or scene.builtin is not None:
             raise KdsmError(f"{path}: hairless: a hairless body has no groom; give a [body] and no [groom]")
         scene.hairless = sections.hairless_section(path, data["hairless"])
+    scene.colliders = sections.colliders_section(path, data.get("colliders", []))
+    if scene.colliders and scene.hair_mode not in ("strands", "dynamic-mesh+strands"):
+        raise KdsmError(f"{path}: colliders: colliders push simulated strands: expected hair.mode 'strands' or "
+                        f"'dynamic-mesh+strands', found {scene.hair_mode or 'kinematic'!r}")
     if scene.styles is not None and scene.styles.get("from_water") and scene.water is None:
         raise KdsmError(f"{path}: styles.wetness.source: 'water' needs a [water] section")
     hair = scene.builtin is not None or scene.groom is not None or scene.generate is not None or (
@@ -286,6 +304,8 @@ def load_scene_file(path: str | Path) -> SceneFile:
     for section, value in data.items():
         if section not in _SCHEMA:
             raise KdsmError(f"{path}: unknown section [{section}] (expected one of: {', '.join(_SCHEMA)})")
+        if section == "colliders":
+            continue  # an array of tables, checked with the stage sections
         if not isinstance(value, dict):
             raise KdsmError(f"{path}: {section}: expected a [{section}] table, found {type(value).__name__}")
         if section == "hair":
@@ -309,6 +329,10 @@ def load_scene_file(path: str | Path) -> SceneFile:
     tet = get("kdsm", "tet_mesh")
     if tet is not None:
         scene.tet_mesh = _file_field(path, "kdsm.tet_mesh", tet)
+    scene.kdsm_box = bool(get("kdsm", "box", False))
+    if scene.kdsm_box and (tet is not None or get("kdsm", "cell_size") is not None):
+        raise KdsmError(f"{path}: kdsm.box: the box is the whole KDSM; expected no kdsm.tet_mesh or kdsm.cell_size "
+                        f"with it, found kdsm.{'tet_mesh' if tet is not None else 'cell_size'}")
     if scene.builtin is not None and scene.builtin not in scenes.names():
         raise KdsmError(f"{path}: scene.builtin: unknown scene '{scene.builtin}' "
                         f"(built-in scenes: {', '.join(scenes.names())})")

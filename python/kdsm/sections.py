@@ -67,6 +67,9 @@ def _expected(f: Field) -> str:
         "file": "the path of an existing file",
         "table": "a table",
         "boxes": "a list of boxes [[x0, y0, z0], [x1, y1, z1]]",
+        "segment_keys": "a list of [t, [ax, ay, az], [bx, by, bz]] with increasing times t",
+        "corner": "an array of 3 numbers (inf and -inf allowed)",
+        "lengths3": "a number >= 0 or an array of 3 numbers >= 0",
     }[f.kind]
 
 
@@ -96,6 +99,13 @@ def _pairs(v) -> list[tuple[float, float]] | None:
     if any(b[0] <= a[0] for a, b in zip(out, out[1:])) or not all(math.isfinite(x) for p in out for x in p):
         return None
     return out
+
+
+def _segment_key(k) -> bool:
+    """[t, [x, y, z], [x, y, z]], every number finite."""
+    return (isinstance(k, list) and len(k) == 3 and _num(k[0]) and math.isfinite(k[0])
+            and all(isinstance(p, list) and len(p) == 3 and all(_num(x) and math.isfinite(x) for x in p)
+                    for p in k[1:]))
 
 
 def check(path: Path, where: str, f: Field, v):
@@ -140,6 +150,20 @@ def check(path: Path, where: str, f: Field, v):
         if f.kind == "curve" and not all(0.0 <= x <= 1.0 for x, _ in p):
             raise bad
         return p
+    if f.kind == "segment_keys":
+        if not (isinstance(v, list) and v and all(_segment_key(k) for k in v)) or any(
+                b[0] <= a[0] for a, b in zip(v, v[1:])):
+            raise bad
+        return tuple((float(k[0]), tuple(map(float, k[1])), tuple(map(float, k[2]))) for k in v)
+    if f.kind == "corner":
+        if not (isinstance(v, list) and len(v) == 3 and all(_num(x) and not math.isnan(x) for x in v)):
+            raise bad
+        return tuple(float(x) for x in v)
+    if f.kind == "lengths3":
+        v3 = [v] * 3 if _num(v) else v
+        if not (isinstance(v3, list) and len(v3) == 3 and all(_num(x) and _in_range(f, float(x)) for x in v3)):
+            raise bad
+        return tuple(float(x) for x in v3)
     if f.kind == "file":
         if not isinstance(v, str):
             raise bad
@@ -198,6 +222,12 @@ def _hair_fields() -> dict[str, Field]:
         "simulate_regions": Field("strs", None, doc="only strands rooted where these joint-name substrings "
                                                     "dominate the skin weights are simulated; the rest are "
                                                     "hardbound (absent: every strand)"),
+        "active_from": Field("number", D["active_from"], 0.0, unit="s",
+                             doc="activation window: no strand is simulated on frames before this scene time "
+                                 "(frame k at k / fps; absent: from the first frame)"),
+        "active_until": Field("number", D["active_until"], 0.0, unit="s",
+                              doc="activation window: none after it; strands active then return to their "
+                                  "targets over `return_time` (absent: to the last frame)"),
     }
 
 
@@ -224,6 +254,46 @@ BLEND_FIELDS = {
     "kinematic": Field("curve", None, 0.0, 1.0, doc="weight of the KDSM target along the strand"),
     "mesh": Field("curve", None, 0.0, 1.0, doc="weight of the simulated-mesh target (dynamic-mesh modes)"),
 }
+
+
+# --- [[colliders]]: moving objects the simulated hairs collide with ---------------------------
+
+COLLIDER_KINDS = ("capsule",)
+COLLIDER_FIELDS = {
+    "kind": Field("str", "capsule", choices=COLLIDER_KINDS, doc="the collider's shape: a capsule (a segment a-b "
+                                                               "swept by a sphere)"),
+    "radius": Field("number", None, 0.0, open_lo=True, unit="m", doc="the capsule's radius"),
+    "keys": Field("segment_keys", None, unit="s, m", doc="[t, a, b]: the end points a and b at scene time t, "
+                                                         "linear between keys, held outside them"),
+}
+
+
+def colliders_section(path: Path, tables) -> tuple[dict, ...]:
+    """The [[colliders]] array: each a capsule {kind, radius m, keys ((t s, a (3,) m, b (3,) m),
+    ...) with t increasing}."""
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise KdsmError(f"{path}: colliders: expected [[colliders]] tables, found {tables!r}")
+    return tuple(validate(path, f"colliders[{i}]", t, COLLIDER_FIELDS, required=("radius", "keys"))
+                 for i, t in enumerate(tables))
+
+
+# --- [groom.generate] region: where fur grows ------------------------------------------------
+
+REGION_FIELDS = {
+    "min": Field("corner", (-math.inf,) * 3, unit="m", doc="the box's low corner in the rest pose (-inf: unbounded)"),
+    "max": Field("corner", (math.inf,) * 3, unit="m", doc="the box's high corner in the rest pose (inf: unbounded)"),
+    "falloff": Field("lengths3", (0.0,) * 3, 0.0, unit="m",
+                     doc="the density ramps from 0 on each face to 1 this far inside (per axis; 0: a hard edge)"),
+}
+
+
+def region_section(path: Path, where: str, table) -> dict:
+    """A box region {min, max (3,) m with max > min per axis, falloff (3,) m >= 0}."""
+    r = validate(path, where, table, REGION_FIELDS)
+    if not all(hi > lo for lo, hi in zip(r["min"], r["max"])):
+        raise KdsmError(f"{path}: {where}.max: expected each coordinate above {where}.min {list(r['min'])}, "
+                        f"found {list(r['max'])}")
+    return r
 
 
 # --- [styles] ---------------------------------------------------------------------------------
@@ -453,6 +523,9 @@ def hair_dynamics(path: Path, hair: dict) -> dict:
     fields = _hair_fields()
     own = {k: v for k, v in hair.items() if k in fields}
     d = validate(path, "hair", own, fields)
+    if d["active_from"] is not None and d["active_until"] is not None and d["active_until"] < d["active_from"]:
+        raise KdsmError(f"{path}: hair.active_until: expected a time at or after hair.active_from "
+                        f"({d['active_from']:g} s), found {d['active_until']:g}")
     d["mesh"] = validate(path, "hair.mesh", hair.get("mesh", {}), _mesh_fields())
     return d
 
@@ -471,6 +544,7 @@ def hairless_section(path: Path, table: dict) -> dict:
 def field_tables() -> dict[str, dict[str, Field]]:
     """Every section's fields, for docs and tests."""
     return {"hair": _hair_fields(), "hair.mesh": _mesh_fields(), "hair.blend": BLEND_FIELDS,
+            "colliders": COLLIDER_FIELDS, "groom.generate.region": REGION_FIELDS,
             "styles.makers.NAME": MAKER_FIELDS, "styles.makers.NAME.render": RENDER_FIELDS,
             "styles.wetness": WETNESS_FIELDS, "styles.speed": SPEED_FIELDS, "water": WATER_FIELDS,
             "coupling": _coupling_fields(), "hairless": HAIRLESS_FIELDS}
@@ -486,6 +560,8 @@ def _default_text(f: Field) -> str:
         return "true" if d else "false"
     if isinstance(d, float) and math.isinf(d):
         return "inf"
+    if isinstance(d, tuple) and d and isinstance(d[0], float) and all(x == d[0] for x in d):
+        return "-inf" if d[0] == -math.inf else _default_text(Field(f.kind, d[0]))  # the same along x, y, z
     if isinstance(d, tuple):
         return "[" + ", ".join(f'"{x}"' if isinstance(x, str) else f"{x:g}" for x in d) + "]" if d else "[]"
     return f"{d:g}" if isinstance(d, float) else str(d)

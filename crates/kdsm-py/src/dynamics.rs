@@ -40,7 +40,9 @@ pub(crate) fn state_error(e: String) -> PyErr {
 /// (0 hardbound, 1 shape preserving, 2 simulated), guide (S,) i64 (-1 none), guide_k N,
 /// clump (S,) i64 (-1 none), clump_k N, targets (P,3) f32, max_active (-1 = all, always
 /// active), contact_margin m (<0 off), deviation m (<0 off), settle_time s, return_time s,
-/// gravity_y m/s², max_substeps): individual hairs anchored to their kinematic targets.
+/// gravity_y m/s², max_substeps, window_start s, window_end s (strands simulated only on
+/// frames ending inside [window_start, window_end]; -inf, inf: always)): individual hairs
+/// anchored to their kinematic targets.
 #[pyclass(module = "kdsm._core")]
 pub struct HairSim {
     sim: hair::HairSim,
@@ -155,6 +157,8 @@ impl HairSim {
         return_time: f64,
         gravity_y: f64,
         max_substeps: usize,
+        window_start: f64,
+        window_end: f64,
     ) -> PyResult<HairSim> {
         let rp = rows::<f32, 3>(&rest_points, "rest_points", "float32")?;
         let p = rp.len();
@@ -166,6 +170,9 @@ impl HairSim {
         let m = flat(&mass, "mass", Some(p))?;
         if m.iter().any(|x| !(*x > 0.0)) {
             return Err(PyValueError::new_err("mass: expected positive masses in kg"));
+        }
+        if window_start.is_nan() || window_end.is_nan() || window_end < window_start {
+            return Err(PyValueError::new_err(format!("window_start, window_end: expected start <= end in s, got {window_start}, {window_end}")));
         }
         let k = flat(&kinds, "kinds", Some(s))?;
         let g = flat(&guide, "guide", None)?;
@@ -190,7 +197,8 @@ impl HairSim {
             max_active: if max_active < 0 { usize::MAX } else { max_active as usize },
             settle_time,
             return_time,
-            triggers: Triggers { contact_margin: (contact_margin >= 0.0).then_some(contact_margin), region: None, window: None, deviation: (deviation >= 0.0).then_some(deviation) },
+            triggers: Triggers { contact_margin: (contact_margin >= 0.0).then_some(contact_margin), region: None, deviation: (deviation >= 0.0).then_some(deviation) },
+            window: (window_start.is_finite() || window_end.is_finite()).then_some((window_start, window_end)),
         };
         let setup = HairSetup {
             rest: StrandRest::new(off, &rest64, m),
@@ -207,10 +215,12 @@ impl HairSim {
         Ok(HairSim { sim: hair::HairSim::new(setup, &t64) })
     }
 
-    /// step(targets (P,3) f32, frame_dt s, capsules (C,7) f64 [a0 xyz, a1 xyz... see below],
-    /// body_vertices (N,3) f32, body_triangles (M,3) u32, thickness m) -> (points (P,3) f32, dict):
-    /// one frame. Each capsule row is a_start(3), a_end(3), b_start(3), b_end(3), radius (13
-    /// values); capsules trigger activation. An empty body skips body collisions.
+    /// step(targets (P,3) f32, frame_dt s, capsules (C,13) f64, body_vertices (N,3) f32,
+    /// body_triangles (M,3) u32, thickness m, time s) -> (points (P,3) f32, dict): one frame
+    /// ending at scene time `time` (the simulation's clock is set to it, so the activation
+    /// window is in scene time whatever frame the run started at). Each capsule row is
+    /// a_start(3), a_end(3), b_start(3), b_end(3), radius (13 values); capsules trigger
+    /// activation. An empty body skips body collisions.
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
         &mut self,
@@ -221,6 +231,7 @@ impl HairSim {
         body_vertices: PyReadonlyArray2<'py, f32>,
         body_triangles: PyReadonlyArray2<'py, u32>,
         thickness: f64,
+        time: f64,
     ) -> PyResult<Bound<'py, PyAny>> {
         let t = rows::<f32, 3>(&targets, "targets", "float32")?;
         if t.len() != self.sim.x.len() {
@@ -233,7 +244,11 @@ impl HairSim {
         let bv = rows::<f32, 3>(&body_vertices, "body_vertices", "float32")?;
         let bt = rows::<u32, 3>(&body_triangles, "body_triangles", "uint32")?;
         check_indices(bt, bv.len(), "body_triangles")?;
+        if !time.is_finite() {
+            return Err(PyValueError::new_err("time: expected a finite scene time in seconds"));
+        }
         let sim = &mut self.sim;
+        sim.time = time - frame_dt;
         let (points, report) = py.detach(|| {
             let t64: Vec<[f64; 3]> = t.iter().map(|q| from_f32(*q)).collect();
             let body = (!bt.is_empty()).then(|| BodyDistance::new(bv, bt));

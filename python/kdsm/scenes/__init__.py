@@ -66,11 +66,13 @@ def _from_file(name: str):
     return build
 
 
-def _builders():
-    from kdsm.scenes import carpet, mohawk_long
+#: The hair scenes, each a packaged scene file over a built-in body.
+_HAIR_SCENES = ("mohawk", "bear", "mohawk-dynamic", "bear-slosh", "bear-blendshape", "carpet", "carpet-adaptive",
+                "mohawk-long")
 
-    files = {n: _from_file(n) for n in ("mohawk", "bear", "mohawk-dynamic", "bear-slosh", "bear-blendshape")}
-    return {**files, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive, "mohawk-long": mohawk_long.build}
+
+def _builders():
+    return {n: _from_file(n) for n in _HAIR_SCENES}
 
 
 _DESCRIPTIONS = {
@@ -177,7 +179,7 @@ def build(name: str, scale: float = 1.0, seed: int = 0) -> SceneSpec:
 
 #: `kdsm demo`'s scale of the procedural scenes that are not scene files (those keep theirs
 #: in [scene] scale); absent: 1.0.
-_DEMO_SCALE = {"bear-water": 0.005, "carpet": 0.5}
+_DEMO_SCALE = {"bear-water": 0.005}
 #: What `--scale` multiplies, per scene kind.
 _SCALE_MEANS = {"hair": "hair counts", "water": "grid resolution", "coupled": "hair counts"}
 

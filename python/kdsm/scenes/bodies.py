@@ -53,11 +53,20 @@ def default_frames(name: str) -> int:
     return _registry()[name][2]
 
 
-def build(name: str, *, scale: float = 1.0, seed: int = 0, frames: int | None = None, motion: str | None = None):
+#: The fur scale a body builder grows when the scene file brings its own hair: the body
+#: builders grow their fur with the body, so the smallest fur (one strand) is grown and dropped.
+_NO_FUR = 1e-12
+
+
+def build(name: str, *, scale: float = 1.0, seed: int = 0, frames: int | None = None, motion: str | None = None,
+          fur: bool = True):
     """The SceneSpec (body and fur, no stage settings) of built-in body `name` playing `motion`
-    for `frames` frames; `scale` multiplies the fur's strand and particle counts."""
+    for `frames` frames; `scale` multiplies the fur's strand and particle counts. Without `fur`
+    the groom is None (the scene file's [groom] replaces it)."""
     _, make, default = _registry()[name]
-    spec = make(scale, seed, default if frames is None else frames, motion)
+    spec = make(scale if fur else _NO_FUR, seed, default if frames is None else frames, motion)
     spec.body.extras.pop("dynamics", None)  # stage settings come from the scene file
     spec.body.extras.pop("styles", None)
+    if not fur:
+        spec.groom = None
     return spec

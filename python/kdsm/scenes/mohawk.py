@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from kdsm.body import Body, Skeleton
-from kdsm.fur import generate_fur
+from kdsm.fur import generate_fur, region_density
 from kdsm.scenes.skeleton import bind_pose, forward_kinematics, rotation
 from kdsm.scenes.solid import Solid
 
@@ -58,11 +58,7 @@ def build(scale: float = 1.0, seed: int = 0, frames: int = FRAMES):
         extras=s.extras(),
     )
     # A strip about 4 cm wide along the midline, from the brow to the back of the crown.
-    x, y, z = vertices[:, 0], vertices[:, 1], vertices[:, 2]
-    across = np.clip((0.026 - np.abs(x)) / 0.01, 0.0, 1.0)
-    up = np.clip((y - 0.2) / 0.02, 0.0, 1.0)
-    front = np.clip((0.085 - z) / 0.02, 0.0, 1.0)
-    density = (across * up * front).astype(np.float32)
+    density = region_density(vertices, (-0.026, 0.2, -np.inf), (0.026, np.inf, 0.085), (0.01, 0.02, 0.02))
     groom = generate_fur(
         body, max(1, round(STRANDS * scale)), max(2, round(PARTICLES * scale)),
         length=0.1, length_jitter=0.15, density=density, bend=0.12, comb=(0.0, 1.0, -0.3),

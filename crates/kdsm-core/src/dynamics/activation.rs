@@ -32,8 +32,6 @@ pub struct Triggers {
     pub contact_margin: Option<f64>,
     /// Activate strands with a particle inside this box (lo, hi), m.
     pub region: Option<(V3, V3)>,
-    /// Activate every strand during this time window (start, end), s.
-    pub window: Option<(f64, f64)>,
     /// Keep a strand active while a particle deviates from its target by more than this, m.
     pub deviation: Option<f64>,
 }
@@ -51,6 +49,22 @@ pub struct ActivationParams {
     pub return_time: f64,
     /// The triggers.
     pub triggers: Triggers,
+    /// Strands are simulated only on frames that end inside this time window (start, end),
+    /// s on the simulation's clock, bounds included (to within `WINDOW_SLACK`); on the other
+    /// frames none is, and a strand active when the window closes returns analytically
+    /// (None: no window).
+    pub window: Option<(f64, f64)>,
+}
+
+/// Slack of the window's bounds, s: frame times computed as k / fps land on a bound written
+/// in decimal.
+pub const WINDOW_SLACK: f64 = 1e-9;
+
+impl ActivationParams {
+    /// Whether a frame ending at `t` s lies inside the activation window (always without one).
+    pub fn window_open(&self, t: f64) -> bool {
+        self.window.is_none_or(|(a, b)| t >= a - WINDOW_SLACK && t <= b + WINDOW_SLACK)
+    }
 }
 
 impl Default for ActivationParams {
@@ -60,7 +74,8 @@ impl Default for ActivationParams {
             max_active: usize::MAX,
             settle_time: 0.25,
             return_time: 0.5,
-            triggers: Triggers { contact_margin: None, region: None, window: None, deviation: None },
+            triggers: Triggers { contact_margin: None, region: None, deviation: None },
+            window: None,
         }
     }
 }
@@ -143,5 +158,14 @@ mod tests {
         let a = select_active(&modes, &fired, &score, &p);
         assert_eq!(a, vec![false, true, true, false]);
         assert_eq!(a.iter().filter(|x| **x).count(), 2);
+    }
+
+    #[test]
+    fn the_window_holds_its_bounds_and_nothing_outside() {
+        let p = ActivationParams { window: Some((0.5, 1.0)), ..Default::default() };
+        assert!(p.window_open(0.5) && p.window_open(1.0) && p.window_open(0.75));
+        assert!(p.window_open(0.5 - 0.5 * WINDOW_SLACK) && p.window_open(1.0 + 0.5 * WINDOW_SLACK));
+        assert!(!p.window_open(0.5 - 1e-6) && !p.window_open(1.0 + 1e-6) && !p.window_open(0.0));
+        assert!(ActivationParams::default().window_open(-1e300));
     }
 }

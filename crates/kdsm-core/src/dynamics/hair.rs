@@ -112,7 +112,9 @@ impl HairSim {
     pub fn new(setup: HairSetup, targets: &[V3]) -> HairSim {
         let p = targets.len();
         let s = setup.rest.strand_count();
-        let modes = vec![if setup.activation.always_active { StrandMode::Active { quiet: 0.0 } } else { StrandMode::Kinematic }; s];
+        // With a window a strand starts on its target and wakes when the window opens.
+        let awake = setup.activation.always_active && setup.activation.window.is_none();
+        let modes = vec![if awake { StrandMode::Active { quiet: 0.0 } } else { StrandMode::Kinematic }; s];
         let mut modes = modes;
         for (m, k) in modes.iter_mut().zip(&setup.kinds) {
             if *k == StrandKind::Hardbound {
@@ -134,18 +136,18 @@ impl HairSim {
         let ns = st.rest.strand_count();
         let prev = std::mem::take(&mut self.targets);
         let vt: Vec<V3> = targets.par_iter().zip(prev.par_iter()).map(|(a, b)| scale(sub(*a, *b), 1.0 / frame_dt)).collect();
-        // 1. Triggers.
+        // 1. Triggers (none outside the activation window: no strand is simulated there).
         let act = st.activation;
         let trig = act.triggers;
-        let in_window = trig.window.is_some_and(|(a, b)| self.time + frame_dt >= a && self.time <= b);
+        let open = act.window_open(self.time + frame_dt);
         let eval: Vec<(bool, f64)> = (0..ns)
             .into_par_iter()
             .map(|s| {
-                if act.always_active || st.kinds[s] == StrandKind::Hardbound {
+                if !open || act.always_active || st.kinds[s] == StrandKind::Hardbound {
                     return (false, 0.0);
                 }
                 let (a, b) = self.range(s);
-                let mut fired = in_window || self.triggered.get(s).copied().unwrap_or(false);
+                let mut fired = self.triggered.get(s).copied().unwrap_or(false);
                 let mut score = f64::INFINITY;
                 if let Some(margin) = trig.contact_margin {
                     for i in a..b {
@@ -176,7 +178,7 @@ impl HairSim {
         let score: Vec<f64> = eval.iter().map(|e| e.1).collect();
         let mut selected = select_active(&self.modes, &fired, &score, &act);
         for s in 0..ns {
-            if st.kinds[s] == StrandKind::Hardbound {
+            if !open || st.kinds[s] == StrandKind::Hardbound {
                 selected[s] = false;
             }
         }

@@ -299,7 +299,7 @@ fn brushed_hair_stays_out_of_the_brush_and_adaptive_caps_active_strands() {
         length_preservation: true,
     };
     let mut all = HairSim::new(mk(ActivationParams::default()), &pts);
-    let adaptive = ActivationParams { always_active: false, max_active: 5, triggers: super::activation::Triggers { contact_margin: Some(0.005), region: None, window: None, deviation: Some(1e-4) }, ..Default::default() };
+    let adaptive = ActivationParams { always_active: false, max_active: 5, triggers: super::activation::Triggers { contact_margin: Some(0.005), region: None, deviation: Some(1e-4) }, ..Default::default() };
     let mut ad = HairSim::new(mk(adaptive), &pts);
     let frames = 24;
     let mut moved: f64 = 0.0;
@@ -319,4 +319,47 @@ fn brushed_hair_stays_out_of_the_brush_and_adaptive_caps_active_strands() {
     }
     // The brush moved the hair it passed (the carpet is dynamic, not just kinematic).
     assert!(moved > 1e-3, "{moved}");
+}
+
+#[test]
+fn strands_are_simulated_only_inside_the_activation_window() {
+    // 16 strands under gravity on a still target, window [0.25 s, 0.5 s] at 24 frames/s:
+    // frames ending before 0.25 s leave the hair exactly on its target, frames inside simulate
+    // every strand (it sags off the target), and after the window the strands return
+    // analytically, on the target exactly once the return time has passed.
+    let (rest, pts) = carpet_strands(4, 10);
+    let act = ActivationParams { window: Some((0.25, 0.5)), return_time: 0.2, ..Default::default() };
+    let setup = HairSetup {
+        kinds: vec![StrandKind::Simulated; 16],
+        links: vec![[None, None]; 16],
+        rest,
+        shape_preserving: StrandStiffness::shape_preserving(),
+        simulated: StrandStiffness::simulated(),
+        gravity: [0.0, -9.81, 0.0],
+        activation: act,
+        substeps: SubstepParams::default(),
+        length_preservation: true,
+    };
+    let mut sim = HairSim::new(setup, &pts);
+    let dt = 1.0 / 24.0;
+    let off = |sim: &HairSim| worst(sim.x.iter().zip(&pts).map(|(a, b)| norm(sub(*a, *b))));
+    for f in 1..=24 {
+        let r = sim.step_frame(&pts, dt, &[], &[]);
+        let t = f as f64 * dt;
+        if t < 0.25 - 1e-9 {
+            assert_eq!((r.active_strands, r.returning_strands), (0, 0), "frame {f}");
+            assert_eq!(sim.x, pts, "frame {f}: before the window the hair is its target");
+        } else if t <= 0.5 + 1e-9 {
+            assert_eq!(r.active_strands, 16, "frame {f}");
+            if f > 6 {
+                assert!(off(&sim) > 1e-7, "frame {f}: simulated hair sags");
+            }
+        } else {
+            assert_eq!(r.active_strands, 0, "frame {f}");
+            if t > 0.5 + 0.2 + dt + 1e-9 {
+                assert_eq!(r.returning_strands, 0, "frame {f}");
+                assert_eq!(sim.x, pts, "frame {f}: returned onto the target");
+            }
+        }
+    }
 }
