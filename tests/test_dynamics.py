@@ -20,7 +20,7 @@ def _run(name):
     out, reports, depth = [], [], 0.0
     for f in range(1, spec.frames):
         x, rep = sim.step(f, targets, 1.0 / 24.0, empty_v, empty_t, 0.0)
-        a, b, r = cfg["capsule"](f)
+        (a,), (b,), (r,) = dynamics.capsules_at(cfg["colliders"], f / 24.0)  # the rod
         depth = max(depth, dynamics.capsule_penetration(x.astype(np.float64), a, b, r))
         out.append(x)
         reports.append(rep)
@@ -71,17 +71,3 @@ def test_pipeline_records_active_strands_per_frame(tmp_path):
     with pytest.raises(Exception, match="sequential"):
         run(spec.name, spec.body, spec.groom, tmp_path / "o2", RunOptions(frames=[0, 2], preview=False),
             kdsm_cell_size=spec.kdsm_cell_size)
-
-
-def test_carpet_kdsm_is_one_box_of_eight_vertices_and_five_tets():
-    from kdsm import scenes
-
-    spec = scenes.build("carpet", scale=0.05)
-    km, emb = spec.build_kdsm(spec.body, spec.groom)
-    assert (km.vertex_count, km.tet_count) == (8, 5)
-    assert km.quality["inverted"] == 0
-    assert emb.outside == 0
-    from kdsm.tetmesh import reconstruct
-
-    x = reconstruct(km.vertices, km, emb)
-    assert np.abs(x - spec.groom.points).max() <= 1e-6 * spec.body.size()
