@@ -24,9 +24,10 @@
     prim = "/Groom"
     time = 1001.0             # time code of the reference pose
     max_root_distance = 0.003 # m (default: 1e-2 x body size)
-    [groom.generate]          # fur grown by kdsm.generate_fur
+    [groom.generate]          # fur grown by kdsm.generate_fur (also over a built-in body)
     strands = 2000
     particles = 20000
+    region = { min = [-0.1, 1.5, -inf], max = [0.1, inf, inf], falloff = 0.01 }  # m, rest pose
 
     [kdsm]
     cell_size = 0.03       # lattice cube edge, m (default: from the body and hair)
@@ -37,6 +38,12 @@
     mode = "kinematic"     # or strands, dynamic-mesh, dynamic-mesh+strands (default: the scene's)
     thickness = 0.0003     # hair-to-skin distance, m (default: 1e-3 x body size)
     pushout = "exact"      # or "kdsm": the body's distance carried by the KDSM (faster)
+    active_from = 1.0      # s: strands simulated only from here ...
+    active_until = 2.0     # ... to here (and the other kdsm.sections [hair] fields)
+
+    [[colliders]]          # a capsule pushing the simulated hairs, keyed over time
+    radius = 0.01
+    keys = [[0.0, [0, 1, 0], [0.2, 1, 0]], [1.0, [0, 1, 0.5], [0.2, 1, 0.5]]]  # [t s, a m, b m]
 
     [output]
     dir = "out/mohawk"     # relative to the scene file

@@ -1,5 +1,6 @@
 """The scene-file sections that configure the stages: [hair] dynamics, [hair.mesh],
-[hair.blend], [styles], [water], [coupling] and [hairless] (docs/scene-files.md).
+[hair.blend], [[colliders]], [groom.generate] region, [styles], [water], [coupling] and
+[hairless] (docs/scene-files.md).
 
 Each section is a table of `Field`s: its type, default, unit, range and one line of doc. The
 defaults are the engine's own (kdsm.dynamics.DEFAULTS / MESH_DEFAULTS, kdsm.coupling.
