@@ -11,22 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from test_scene_sections import FIGURE, REPO, _run, _write
+from test_scene_sections import FUR as FIGURE_FUR
+
 from kdsm.cli import main
 
 DATA = Path(__file__).parent / "data"
-FIGURE = DATA / "RiggedFigure" / "RiggedFigure.gltf"
-REPO = Path(__file__).resolve().parents[1]
-FUR = f'''
-[body]
-file = "{FIGURE}"
-[groom.generate]
-strands = 150
-particles = 1200
-length = 0.05
-seed = 1
-[output]
-preview = false
-'''
+FUR = FIGURE_FUR + "[output]\npreview = false\n"  # 150 strands of fur grown on RiggedFigure
 # A small mohawk (63 strands) on the built-in head: the cheapest simulated hair.
 MOHAWK = '''
 [scene]
@@ -36,16 +27,6 @@ builtin = "mohawk"
 [output]
 preview = false
 '''
-
-
-def _write(tmp_path: Path, name: str, text: str) -> Path:
-    p = tmp_path / f"{name}.toml"
-    p.write_text(text)
-    return p
-
-
-def _run(path: Path, out: Path, *extra) -> int:
-    return main(["run", str(path), "--out", str(out), *map(str, extra)])
 
 
 def _points(out: Path, frames) -> list[np.ndarray]:

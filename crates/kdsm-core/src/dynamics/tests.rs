@@ -284,12 +284,12 @@ fn carpet_strands(nx: usize, n: usize) -> (StrandRest, Vec<V3>) {
     (StrandRest::new(&off, &pts, &m), pts)
 }
 
-#[test]
-fn brushed_hair_stays_out_of_the_brush_and_adaptive_caps_active_strands() {
-    let (rest, pts) = carpet_strands(8, 10);
-    let mk = |act: ActivationParams| HairSetup {
-        kinds: vec![StrandKind::Simulated; 64],
-        links: vec![[None, None]; 64],
+/// Every strand of `rest` simulated, unlinked, under gravity, with activation `act`.
+fn simulated_setup(rest: &StrandRest, act: ActivationParams) -> HairSetup {
+    let n = rest.strand_count();
+    HairSetup {
+        kinds: vec![StrandKind::Simulated; n],
+        links: vec![[None, None]; n],
         rest: rest.clone(),
         shape_preserving: StrandStiffness::shape_preserving(),
         simulated: StrandStiffness::simulated(),
@@ -297,7 +297,13 @@ fn brushed_hair_stays_out_of_the_brush_and_adaptive_caps_active_strands() {
         activation: act,
         substeps: SubstepParams::default(),
         length_preservation: true,
-    };
+    }
+}
+
+#[test]
+fn brushed_hair_stays_out_of_the_brush_and_adaptive_caps_active_strands() {
+    let (rest, pts) = carpet_strands(8, 10);
+    let mk = |act: ActivationParams| simulated_setup(&rest, act);
     let mut all = HairSim::new(mk(ActivationParams::default()), &pts);
     let adaptive = ActivationParams { always_active: false, max_active: 5, triggers: super::activation::Triggers { contact_margin: Some(0.005), region: None, deviation: Some(1e-4) }, ..Default::default() };
     let mut ad = HairSim::new(mk(adaptive), &pts);
@@ -329,18 +335,7 @@ fn strands_are_simulated_only_inside_the_activation_window() {
     // analytically, on the target exactly once the return time has passed.
     let (rest, pts) = carpet_strands(4, 10);
     let act = ActivationParams { window: Some((0.25, 0.5)), return_time: 0.2, ..Default::default() };
-    let setup = HairSetup {
-        kinds: vec![StrandKind::Simulated; 16],
-        links: vec![[None, None]; 16],
-        rest,
-        shape_preserving: StrandStiffness::shape_preserving(),
-        simulated: StrandStiffness::simulated(),
-        gravity: [0.0, -9.81, 0.0],
-        activation: act,
-        substeps: SubstepParams::default(),
-        length_preservation: true,
-    };
-    let mut sim = HairSim::new(setup, &pts);
+    let mut sim = HairSim::new(simulated_setup(&rest, act), &pts);
     let dt = 1.0 / 24.0;
     let off = |sim: &HairSim| worst(sim.x.iter().zip(&pts).map(|(a, b)| norm(sub(*a, *b))));
     for f in 1..=24 {
