@@ -20,7 +20,7 @@ def _run(name):
     out, reports, depth = [], [], 0.0
     for f in range(1, spec.frames):
         x, rep = sim.step(f, targets, 1.0 / 24.0, empty_v, empty_t, 0.0)
-        (a,), (b,), (r,) = dynamics.capsules_at(cfg["colliders"], f / 24.0)  # the rod
+        (a,), (b,), (r,) = dynamics.capsules_at(cfg["colliders"], f, 1.0 / 24.0)  # the rod
         depth = max(depth, dynamics.capsule_penetration(x.astype(np.float64), a, b, r))
         out.append(x)
         reports.append(rep)

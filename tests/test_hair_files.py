@@ -1,6 +1,7 @@
 """The hair scenes as scene files over built-in bodies: carpet, carpet-adaptive and
 mohawk-long give what their Python builders gave (tests/data/hair_files_reference.npz,
-recorded at 600e01d with `kdsm demo NAME --scale 0.05 --frames N --no-preview`); the fields
+recorded at 600e01d with `kdsm demo NAME --scale 0.05 --frames N --no-preview`, N = 24 for the
+carpets, whose rod reaches the pad at frame 4, and 3 for mohawk-long); the fields
 they brought to every body: [[colliders]], [kdsm] box, [groom.generate] region over a
 built-in or a file body, and the activation window [hair] active_from / active_until."""
 from __future__ import annotations
@@ -41,7 +42,7 @@ def _frame_stats(out: Path, key: str) -> list:
     return [f[key] for f in json.loads((out / "stats.json").read_text())["frames"]]
 
 
-@pytest.mark.parametrize("name, frames", [("carpet", 12), ("carpet-adaptive", 12), ("mohawk-long", 3)])
+@pytest.mark.parametrize("name, frames", [("carpet", 24), ("carpet-adaptive", 24), ("mohawk-long", 3)])
 def test_the_scene_file_gives_what_the_python_builder_gave(tmp_path, name, frames):
     from kdsm import scenes
     from kdsm.scene import load_scene_file

@@ -242,8 +242,8 @@ class DynamicHair:
         """(C,13) float64: each collider moving from frame-1 to `frame` (a at both, b at both,
         radius m), frames `frame_dt` s apart; empty without colliders."""
         cols = self.cfg.get("colliders") or ()
-        a0, b0, r = capsules_at(cols, (frame - 1) * frame_dt)
-        a1, b1, _ = capsules_at(cols, frame * frame_dt)
+        a0, b0, r = capsules_at(cols, frame - 1, frame_dt)
+        a1, b1, _ = capsules_at(cols, frame, frame_dt)
         return np.concatenate([a0, a1, b0, b1, r[:, None]], axis=1)
 
     def step(self, frame: int, targets: np.ndarray, frame_dt: float, body_vertices: np.ndarray,
@@ -256,16 +256,22 @@ class DynamicHair:
                              np.ascontiguousarray(body_triangles, np.uint32), float(thickness), frame * float(frame_dt))
 
 
-def capsules_at(colliders, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The capsule colliders at scene time `t` s: end points a, b (C,3) float64 m, linear
-    between their keys and held before the first and after the last, and radii (C,) m."""
+def capsules_at(colliders, frame: float, frame_dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The capsule colliders at `frame` (scene time frame * frame_dt s): end points a, b (C,3)
+    float64 m, linear between their keys and held before the first and after the last, and
+    radii (C,) m. Interpolated in frames (a key at t s sits at frame t / frame_dt), so keys
+    on frames give the end points a frame-based motion gives, to the last bit."""
     a = np.zeros((len(colliders), 3))
     b = np.zeros((len(colliders), 3))
     for i, c in enumerate(colliders):  # a handful of colliders, a few keys each
-        times = np.array([k[0] for k in c["keys"]])
+        at = np.array([k[0] for k in c["keys"]]) / frame_dt
+        j = int(np.searchsorted(at, frame, side="right"))  # keys j-1 and j bracket the frame
         for end, out in ((1, a), (2, b)):
-            pts = np.array([k[end] for k in c["keys"]], np.float64)
-            out[i] = [np.interp(t, times, pts[:, d]) for d in range(3)]
+            if j == 0 or j == len(at):
+                out[i] = c["keys"][max(j - 1, 0)][end]
+            else:
+                p0, p1 = np.array(c["keys"][j - 1][end]), np.array(c["keys"][j][end])
+                out[i] = p0 + (frame - at[j - 1]) / (at[j] - at[j - 1]) * (p1 - p0)
     return a, b, np.array([float(c["radius"]) for c in colliders], np.float64)
 
 
