@@ -95,6 +95,33 @@ def test_hair_is_simulated_only_inside_the_activation_window(tmp_path):
         assert np.abs(a[frame] - b[frame]).max() > 1e-6, f"frame {frame}: simulated (or returning) hair lags"
 
 
+def test_adaptive_activation_by_region_wakes_exactly_the_strands_whose_target_enters_the_box(tmp_path):
+    # Half the head (x > 0.01 m) as the region; no settling (settle_time 0) and no deviation
+    # trigger (deviation 1 km), so a frame's active strands are exactly those with a particle of
+    # their target (the kinematic hair, the run without dynamics) inside the box.
+    kin, reg = tmp_path / "kin", tmp_path / "reg"
+    assert _run(_write(tmp_path, "kin", MOHAWK + '[hair]\nmode = "kinematic"\n'), kin, "--frames", "0:6") == 0
+    box = [[0.01, -1.0, -1.0], [1.0, 1.0, 1.0]]
+    f = _write(tmp_path, "reg", MOHAWK + f'[hair]\nmode = "strands"\nmax_active = 10000\nactive_region = {box}\n'
+                                         'settle_time = 0.0\ndeviation = 1000.0\n')
+    assert _run(f, reg, "--frames", "0:6") == 0
+    from kdsm import driver
+    from kdsm.scene import load_scene_file
+
+    offsets = driver.job(load_scene_file(f)).spec.groom.strand_offsets.astype(int)
+    owner = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    lo, hi = np.array(box[0]), np.array(box[1])
+    a, b = _points(kin, range(6)), _points(reg, range(6))
+    ever = np.zeros(len(offsets) - 1, bool)
+    for frame in range(1, 6):
+        inside = np.zeros(len(offsets) - 1, bool)
+        np.logical_or.at(inside, owner, ((a[frame] >= lo) & (a[frame] <= hi)).all(axis=1))
+        ever |= inside
+        assert _frame_stats(reg, "active_strands")[frame] == inside.sum() > 0, frame
+        assert np.array_equal(a[frame][~ever[owner]], b[frame][~ever[owner]])  # never woken: the target exactly
+    assert 0 < ever.sum() < len(ever)
+
+
 def test_a_collider_on_a_file_body_pushes_the_simulated_hair_out(tmp_path):
     # A capsule of 1 cm around the tip of a strand at frame 2 of the run without it.
     free, pushed = tmp_path / "free", tmp_path / "pushed"
@@ -159,6 +186,10 @@ BAD = [
     ('[[colliders]]\nradius = 0.01\nkeys = [[0, [0, 0, 0], [1, 0, 0]]]\n',
      "colliders: colliders push simulated strands: expected hair.mode 'strands' or 'dynamic-mesh+strands', "
      "found 'kinematic'"),
+    ('[hair]\nmode = "strands"\nactive_region = [[0, 0, 0], [1, 1, 1]]\n',
+     "hair.active_region: a trigger of adaptive activation: expected hair.max_active with it"),
+    ('[hair]\nmode = "strands"\nmax_active = 5\nactive_region = [[0, 0, 0], [1, -1, 1]]\n',
+     "hair.active_region: expected [[x0, y0, z0], [x1, y1, z1]] with x1 > x0"),
     ('[kdsm]\nbox = "yes"\n', "kdsm.box: expected true or false, found 'yes'"),
     ('[kdsm]\nbox = true\ncell_size = 0.1\n', "kdsm.box: the box is the whole KDSM; expected no kdsm.tet_mesh or "
                                               "kdsm.cell_size with it, found kdsm.cell_size"),

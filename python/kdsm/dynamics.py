@@ -24,6 +24,8 @@ A scene asks for dynamics through `body.extras["dynamics"]`, a dict with
     contact_margin, deviation, settle_time, return_time   activation triggers (m, m, s, s)
     active_from, active_until   the activation window, s of scene time (frame k at k / fps):
                   strands are simulated only on frames inside it (None: open)
+    active_region  ((lo (3,), hi (3,)) m or None: with max_active, a strand with a target
+                  particle in this world box is activated
     guide_fraction, clump_fraction, guide_k, clump_k      hardbound / shape-preserving guides
                   and cluster centres (fractions of strands, stiffness N)
 """
@@ -35,6 +37,7 @@ from kdsm import _core
 from kdsm.errors import KdsmError
 from kdsm.groom import Groom
 from kdsm.modes import HAIR_MODES as MODES
+from kdsm.modes import STRAND_MODES
 from kdsm.tetmesh import Kdsm
 
 
@@ -50,7 +53,7 @@ DEFAULTS = {
     "mode": "strands", "mass": 1e-5, "max_active": None, "colliders": (), "contact_margin": 0.004,
     "deviation": 5e-4, "settle_time": 0.25, "return_time": 0.5, "guide_fraction": 0.0, "clump_fraction": 0.0,
     "guide_k": 0.0414, "clump_k": 0.0, "gravity": -9.81, "max_substeps": 16, "active_from": None,
-    "active_until": None,
+    "active_until": None, "active_region": None,
 }
 
 
@@ -105,7 +108,7 @@ def uses_mesh(cfg: dict) -> bool:
 
 def uses_strands(cfg: dict) -> bool:
     """Whether the run's mode simulates individual hairs."""
-    return cfg["mode"] in ("strands", "dynamic-mesh+strands")
+    return cfg["mode"] in STRAND_MODES
 
 
 def vertex_masses(kdsm: Kdsm, density: float) -> np.ndarray:
@@ -235,7 +238,9 @@ class DynamicHair:
             groom.strand_offsets, np.ascontiguousarray(groom.points, np.float32), np.full(p, float(cfg["mass"])),
             kinds, guide, float(cfg["guide_k"]), clump, float(cfg["clump_k"]), np.ascontiguousarray(targets, np.float32),
             max_active, float(cfg["contact_margin"]), float(cfg["deviation"]), float(cfg["settle_time"]),
-            float(cfg["return_time"]), float(cfg["gravity"]), int(cfg["max_substeps"]), *window)
+            float(cfg["return_time"]), float(cfg["gravity"]), int(cfg["max_substeps"]), *window,
+            np.array([] if cfg.get("active_region") is None else [*cfg["active_region"][0], *cfg["active_region"][1]],
+                     np.float64))
         self.kinds = kinds
 
     def collider_rows(self, frame: int, frame_dt: float) -> np.ndarray:

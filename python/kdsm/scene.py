@@ -59,7 +59,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kdsm.errors import KdsmError
-from kdsm.modes import HAIR_MODES, PUSHOUTS
+from kdsm.modes import HAIR_MODES, PUSHOUTS, STRAND_MODES
 
 # field -> (type, required); sections not listed here are rejected.
 _SCHEMA: dict[str, dict[str, tuple[type | tuple, bool]]] = {
@@ -284,9 +284,9 @@ def _stage_sections(path: Path, data: dict, scene: "SceneFile") -> None:
             raise KdsmError(f"{path}: hairless: a hairless body has no groom; give a [body] and no [groom]")
         scene.hairless = sections.hairless_section(path, data["hairless"])
     scene.colliders = sections.colliders_section(path, data.get("colliders", []))
-    if scene.colliders and scene.hair_mode not in ("strands", "dynamic-mesh+strands"):
-        raise KdsmError(f"{path}: colliders: colliders push simulated strands: expected hair.mode 'strands' or "
-                        f"'dynamic-mesh+strands', found {scene.hair_mode or 'kinematic'!r}")
+    if scene.colliders and scene.hair_mode not in STRAND_MODES:
+        raise KdsmError(f"{path}: colliders: colliders push simulated strands: expected hair.mode "
+                        f"{' or '.join(map(repr, STRAND_MODES))}, found {scene.hair_mode or 'kinematic'!r}")
     if scene.styles is not None and scene.styles.get("from_water") and scene.water is None:
         raise KdsmError(f"{path}: styles.wetness.source: 'water' needs a [water] section")
     hair = scene.builtin is not None or scene.groom is not None or scene.generate is not None or (

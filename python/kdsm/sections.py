@@ -229,6 +229,9 @@ def _hair_fields() -> dict[str, Field]:
         "active_until": Field("number", D["active_until"], 0.0, unit="s",
                               doc="activation window: none after it; strands active then return to their "
                                   "targets over `return_time` (absent: to the last frame)"),
+        "active_region": Field("box", D["active_region"], unit="m",
+                               doc="activation (with `max_active`): a strand whose target has a particle inside "
+                                   "this box of the world wakes"),
     }
 
 
@@ -527,6 +530,9 @@ def hair_dynamics(path: Path, hair: dict) -> dict:
     if d["active_from"] is not None and d["active_until"] is not None and d["active_until"] < d["active_from"]:
         raise KdsmError(f"{path}: hair.active_until: expected a time at or after hair.active_from "
                         f"({d['active_from']:g} s), found {d['active_until']:g}")
+    if d["active_region"] is not None and d["max_active"] is None:
+        raise KdsmError(f"{path}: hair.active_region: a trigger of adaptive activation: expected hair.max_active "
+                        "with it (without, every strand is always simulated), found none")
     d["mesh"] = validate(path, "hair.mesh", hair.get("mesh", {}), _mesh_fields())
     return d
 

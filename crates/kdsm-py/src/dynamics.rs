@@ -41,8 +41,9 @@ pub(crate) fn state_error(e: String) -> PyErr {
 /// clump (S,) i64 (-1 none), clump_k N, targets (P,3) f32, max_active (-1 = all, always
 /// active), contact_margin m (<0 off), deviation m (<0 off), settle_time s, return_time s,
 /// gravity_y m/s², max_substeps, window_start s, window_end s (strands simulated only on
-/// frames ending inside [window_start, window_end]; -inf, inf: always)): individual hairs
-/// anchored to their kinematic targets.
+/// frames ending inside [window_start, window_end]; -inf, inf: always), region (6,) f64
+/// [lo xyz, hi xyz] m or (0,) (adaptive activation: a strand with a target particle in this
+/// box fires)): individual hairs anchored to their kinematic targets.
 #[pyclass(module = "kdsm._core")]
 pub struct HairSim {
     sim: hair::HairSim,
@@ -159,6 +160,7 @@ impl HairSim {
         max_substeps: usize,
         window_start: f64,
         window_end: f64,
+        region: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<HairSim> {
         let rp = rows::<f32, 3>(&rest_points, "rest_points", "float32")?;
         let p = rp.len();
@@ -174,6 +176,11 @@ impl HairSim {
         if window_start.is_nan() || window_end.is_nan() || window_end < window_start {
             return Err(PyValueError::new_err(format!("window_start, window_end: expected start <= end in s, got {window_start}, {window_end}")));
         }
+        let r = flat(&region, "region", None)?;
+        if !(r.is_empty() || r.len() == 6) {
+            return Err(PyValueError::new_err(format!("region: expected 6 values (lo xyz, hi xyz) or none, got {}", r.len())));
+        }
+        let region = (r.len() == 6).then(|| ([r[0], r[1], r[2]], [r[3], r[4], r[5]]));
         let k = flat(&kinds, "kinds", Some(s))?;
         let g = flat(&guide, "guide", None)?;
         strand_indices(g, s, "guide")?;
@@ -197,7 +204,7 @@ impl HairSim {
             max_active: if max_active < 0 { usize::MAX } else { max_active as usize },
             settle_time,
             return_time,
-            triggers: Triggers { contact_margin: (contact_margin >= 0.0).then_some(contact_margin), region: None, deviation: (deviation >= 0.0).then_some(deviation) },
+            triggers: Triggers { contact_margin: (contact_margin >= 0.0).then_some(contact_margin), region, deviation: (deviation >= 0.0).then_some(deviation) },
             window: (window_start.is_finite() || window_end.is_finite()).then_some((window_start, window_end)),
         };
         let setup = HairSetup {
