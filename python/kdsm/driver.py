@@ -50,16 +50,31 @@ def _spec(sf: SceneFile):
 
     if sf.builtin is not None:
         return scenes.build(sf.builtin, scale=sf.scale, seed=sf.seed)
-    if sf.body_builtin is not None:
-        # Without its fur the body alone counts: the fewest strands bodies.build makes.
-        spec = bodies.build(sf.body_builtin, scale=sf.scale if sf.body_fur else 1e-12, seed=sf.seed,
-                            frames=sf.body_frames, motion=sf.motion)
-        spec.name = sf.name or sf.path.stem
-        if not sf.body_fur:
-            spec.groom = None
-        return spec
-    from kdsm.inputs import load_inputs
+    from kdsm.inputs import kdsm_builder, load_groom, load_inputs
 
+    if sf.body_builtin is not None:
+        # [groom] or [groom.generate] replaces the body's own fur; body.fur = false drops it.
+        own_fur = sf.body_fur and sf.groom is None and sf.generate is None
+        spec = bodies.build(sf.body_builtin, scale=sf.scale, seed=sf.seed, frames=sf.body_frames,
+                            motion=sf.motion, fur=own_fur)
+        if sf.groom is not None or sf.generate is not None:
+            spec.groom = load_groom(sf, spec.body)
+        spec.name = sf.name or sf.path.stem
+        if sf.kdsm_box or sf.tet_mesh is not None:
+            spec.build_kdsm = kdsm_builder(sf)
+        return spec
+    return load_inputs(sf)
+
+    if sf.body_builtin is not None:
+        own_fur = sf.groom is None and sf.generate is None
+        spec = bodies.build(sf.body_builtin, scale=sf.scale, seed=sf.seed, frames=sf.body_frames,
+                            motion=sf.motion, fur=own_fur)
+        if not own_fur:
+            spec.groom = load_groom(sf, spec.body)
+        spec.name = sf.name or sf.path.stem
+        if sf.kdsm_box or sf.tet_mesh is not None:
+            spec.build_kdsm = kdsm_builder(sf)
+        return spec
     return load_inputs(sf)
 
 
@@ -68,7 +83,7 @@ def _set_dynamics(sf: SceneFile, spec, mode: str) -> None:
     body can be rerun in another; [hair.blend] and the region selection come with them."""
     from kdsm.dynamics import region_strands
 
-    d = {**sf.dynamics, "mode": mode, "modes": DYNAMIC_MODES, "blend": sf.blend}
+    d = {**sf.dynamics, "mode": mode, "modes": DYNAMIC_MODES, "blend": sf.blend, "colliders": sf.colliders}
     regions = d.pop("simulate_regions")
     if regions:
         try:

@@ -24,18 +24,26 @@
     prim = "/Groom"
     time = 1001.0             # time code of the reference pose
     max_root_distance = 0.003 # m (default: 1e-2 x body size)
-    [groom.generate]          # fur grown by kdsm.generate_fur
+    [groom.generate]          # fur grown by kdsm.generate_fur (also over a built-in body)
     strands = 2000
     particles = 20000
+    region = { min = [-0.1, 1.5, -inf], max = [0.1, inf, inf], falloff = 0.01 }  # m, rest pose
 
     [kdsm]
     cell_size = 0.03       # lattice cube edge, m (default: from the body and hair)
     tet_mesh = "cage.vtk"  # a user tet mesh (any format meshio reads) instead of the lattice
+    box = true             # or one box of 5 tets around the body and hair
 
     [hair]
     mode = "kinematic"     # or strands, dynamic-mesh, dynamic-mesh+strands (default: the scene's)
     thickness = 0.0003     # hair-to-skin distance, m (default: 1e-3 x body size)
     pushout = "exact"      # or "kdsm": the body's distance carried by the KDSM (faster)
+    active_from = 1.0      # s: strands simulated only from here ...
+    active_until = 2.0     # ... to here (and the other kdsm.sections [hair] fields)
+
+    [[colliders]]          # a capsule pushing the simulated hairs, keyed over time
+    radius = 0.01
+    keys = [[0.0, [0, 1, 0], [0.2, 1, 0]], [1.0, [0, 1, 0.5], [0.2, 1, 0.5]]]  # [t s, a m, b m]
 
     [output]
     dir = "out/mohawk"     # relative to the scene file
@@ -51,7 +59,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from kdsm.errors import KdsmError
-from kdsm.modes import HAIR_MODES, PUSHOUTS
+from kdsm.modes import HAIR_MODES, PUSHOUTS, STRAND_MODES
 
 # field -> (type, required); sections not listed here are rejected.
 _SCHEMA: dict[str, dict[str, tuple[type | tuple, bool]]] = {
@@ -77,11 +85,13 @@ _SCHEMA["body"] = {"file": (str, False), "builtin": (str, False), "motion": (str
 _SCHEMA["groom"] = {"file": (str, False), "prim": (str, False), "time": (_NUMBER, False),
                     "max_root_distance": (_NUMBER, False), "generate": (dict, False)}
 _SCHEMA["kdsm"]["tet_mesh"] = (str, False)
+_SCHEMA["kdsm"]["box"] = (bool, False)
+_SCHEMA["colliders"] = {}  # [[colliders]]: an array of tables (kdsm.sections.colliders_section)
 _GENERATE: dict[str, tuple] = {
     "strands": (int, True), "particles": (int, False), "length": (_NUMBER, False),
     "length_jitter": (_NUMBER, False), "bend": (_NUMBER, False), "comb": (_VEC3, False), "curl": (_NUMBER, False),
     "curl_turns": (_NUMBER, False), "noise": (_NUMBER, False), "root_width": (_NUMBER, False),
-    "tip_ratio": (_NUMBER, False), "seed": (int, False),
+    "tip_ratio": (_NUMBER, False), "seed": (int, False), "region": (dict, False),
 }
 
 
@@ -110,6 +120,8 @@ class SceneFile:
     groom: dict | None = None         # validated [groom] fields (no "generate"), "file" resolved
     generate: dict | None = None      # validated [groom.generate] fields
     tet_mesh: Path | None = None
+    kdsm_box: bool = False            # [kdsm] box: one box of 5 tets instead of the lattice
+    colliders: tuple = ()             # [[colliders]] (kdsm.sections.colliders_section)
     velocities: bool = True
     body_builtin: str | None = None   # [body] builtin: a built-in body and its fur
     motion: str | None = None         # [body] motion of a built-in body
@@ -177,7 +189,9 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
         raise KdsmError(f"{path}: body: expected exactly one of body.file or body.builtin, found "
                         f"{'both' if 'file' in body else 'neither'}")
     if "builtin" in body:
-        _builtin_body(path, body, groom, scene)
+        _builtin_body(path, body, scene)
+        if groom is not None:  # the user's hair instead of the body's own fur
+            _groom(path, groom, scene)
         return
     for key in ("motion", "frames", "fur"):
         if key in body:
@@ -193,6 +207,11 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
         return  # a body without hair in water: no groom
     if groom is None:
         raise KdsmError(f"{path}: groom: a [groom] with a file or a [groom.generate] table is required with [body]")
+    _groom(path, groom, scene)
+
+
+def _groom(path: Path, groom: dict, scene: "SceneFile") -> None:
+    """Validates [groom] and [groom.generate] (with its region) into `scene`."""
     g = {k: v for k, v in groom.items() if k != "generate"}
     gen = groom.get("generate")
     if ("file" in g) == (gen is not None):
@@ -218,14 +237,16 @@ def _inputs(path: Path, data: dict, scene: "SceneFile") -> None:
             raise KdsmError(f"{path}: groom.generate.length_jitter: expected a fraction below 1, found "
                             f"{gen['length_jitter']}")
         scene.generate = dict(gen)
+        if "region" in gen:
+            from kdsm.sections import region_section
+
+            scene.generate["region"] = region_section(path, "groom.generate.region", gen["region"])
 
 
-def _builtin_body(path: Path, body: dict, groom, scene: "SceneFile") -> None:
-    """[body] builtin (and motion): a built-in body with its own fur."""
+def _builtin_body(path: Path, body: dict, scene: "SceneFile") -> None:
+    """[body] builtin (and motion): a built-in body with its own fur (replaced by a [groom])."""
     from kdsm.scenes import bodies
 
-    if groom is not None:
-        raise KdsmError(f"{path}: groom: a built-in body brings its own fur; drop [groom] or use body.file")
     extra = [k for k in body if k not in ("builtin", "motion", "frames", "fur")]
     if extra:
         raise KdsmError(f"{path}: body.{extra[0]}: not used with body.builtin (only body.motion, body.frames and "
@@ -266,6 +287,10 @@ def _stage_sections(path: Path, data: dict, scene: "SceneFile") -> None:
         if data.get("groom") is not None or scene.builtin is not None:
             raise KdsmError(f"{path}: hairless: a hairless body has no groom; give a [body] and no [groom]")
         scene.hairless = sections.hairless_section(path, data["hairless"])
+    scene.colliders = sections.colliders_section(path, data.get("colliders", []))
+    if scene.colliders and scene.hair_mode not in STRAND_MODES:
+        raise KdsmError(f"{path}: colliders: colliders push simulated strands: expected hair.mode "
+                        f"{' or '.join(map(repr, STRAND_MODES))}, found {scene.hair_mode or 'kinematic'!r}")
     if scene.styles is not None and scene.styles.get("from_water") and scene.water is None:
         raise KdsmError(f"{path}: styles.wetness.source: 'water' needs a [water] section")
     _water_alone(path, data, scene)
@@ -312,6 +337,8 @@ def load_scene_file(path: str | Path) -> SceneFile:
     for section, value in data.items():
         if section not in _SCHEMA:
             raise KdsmError(f"{path}: unknown section [{section}] (expected one of: {', '.join(_SCHEMA)})")
+        if section == "colliders":
+            continue  # an array of tables, checked with the stage sections
         if not isinstance(value, dict):
             raise KdsmError(f"{path}: {section}: expected a [{section}] table, found {type(value).__name__}")
         if section == "hair":
@@ -336,6 +363,10 @@ def load_scene_file(path: str | Path) -> SceneFile:
     tet = get("kdsm", "tet_mesh")
     if tet is not None:
         scene.tet_mesh = _file_field(path, "kdsm.tet_mesh", tet)
+    scene.kdsm_box = bool(get("kdsm", "box", False))
+    if scene.kdsm_box and (tet is not None or get("kdsm", "cell_size") is not None):
+        raise KdsmError(f"{path}: kdsm.box: the box is the whole KDSM; expected no kdsm.tet_mesh or kdsm.cell_size "
+                        f"with it, found kdsm.{'tet_mesh' if tet is not None else 'cell_size'}")
     if scene.builtin is not None and scene.builtin not in scenes.names():
         raise KdsmError(f"{path}: scene.builtin: unknown scene '{scene.builtin}' "
                         f"(built-in scenes: {', '.join(scenes.names())})")

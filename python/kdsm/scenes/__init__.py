@@ -66,11 +66,13 @@ def _from_file(name: str):
     return build
 
 
-def _builders():
-    from kdsm.scenes import carpet, mohawk_long
+#: The hair scenes, each a packaged scene file over a built-in body.
+_HAIR_SCENES = ("mohawk", "bear", "mohawk-dynamic", "bear-slosh", "bear-blendshape", "carpet", "carpet-adaptive",
+                "mohawk-long")
 
-    files = {n: _from_file(n) for n in ("mohawk", "bear", "mohawk-dynamic", "bear-slosh", "bear-blendshape")}
-    return {**files, "carpet": carpet.build, "carpet-adaptive": carpet.build_adaptive, "mohawk-long": mohawk_long.build}
+
+def _builders():
+    return {n: _from_file(n) for n in _HAIR_SCENES}
 
 
 _DESCRIPTIONS = {
@@ -176,18 +178,14 @@ def build(name: str, scale: float = 1.0, seed: int = 0) -> SceneSpec:
     return builders[name](scale=scale, seed=seed)
 
 
-#: `kdsm demo`'s scale of the procedural scenes that are not scene files (those keep theirs
-#: in [scene] scale); absent: 1.0.
-_DEMO_SCALE = {"carpet": 0.5}
 #: What `--scale` multiplies, per scene kind.
 _SCALE_MEANS = {"hair": "hair counts", "water": "grid resolution", "coupled": "hair counts"}
 
 
 def demo_scale(name: str) -> float:
     """The scale `kdsm demo NAME` runs at without --scale."""
-    if name in file_names():
-        return scene_file(name).scale
-    return _DEMO_SCALE.get(name, 1.0)
+    # Scene files keep theirs in [scene] scale; the validation scenes run at 1.
+    return scene_file(name).scale if name in file_names() else 1.0
 
 
 def default_size(name: str) -> str:
