@@ -58,8 +58,8 @@ from kdsm.water import Solid, WaterScene, box_phi, cell_centers, make_sim, mesh_
 log = logging.getLogger("kdsm")
 
 
-#: Hair modes of a coupled run: the skinned KDSM, the dynamic KDSM, or the dynamic KDSM plus
-#: individual simulation of the strands touching the water (adaptive activation).
+#: Hair modes of a coupled run: the skinned KDSM, the dynamic KDSM, and either of them plus
+#: individual simulation of the strands touching the water (adaptive activation, water drag).
 MODES = COUPLED_MODES
 
 
@@ -84,6 +84,10 @@ class CouplingParams:
     water_ratio       a fully wet coat carries this many times the dynamic KDSM's mass in water
     water_drag        rate, 1/s, at which the dynamic KDSM's submerged hair is dragged toward
                       the water velocity (vertex drag = rate × vertex mass × submerged share)
+    strand_drag       the same for individually simulated strands, per particle: a particle
+                      under water feels rate × particle mass × (water velocity − its velocity),
+                      so its velocity relative to the water decays like e^(−rate·t); None: the
+                      dynamic KDSM's `water_drag`; 0 turns it off
     wet_threshold     wetness above which a particle counts as wet in the stats
     start_soaked      particles under water at the first frame start fully wet
     """
@@ -99,8 +103,13 @@ class CouplingParams:
     look_speed: float = 4.0
     water_ratio: float = 3.0
     water_drag: float = 20.0
+    strand_drag: float | None = None
     wet_threshold: float = 0.05
     start_soaked: bool = False
+
+    def strand_rate(self) -> float:
+        """The water's drag rate on simulated strand particles, 1/s."""
+        return float(self.water_drag if self.strand_drag is None else self.strand_drag)
 
     def check(self) -> None:
         """Raises KdsmError naming the first bad constant."""
@@ -109,6 +118,8 @@ class CouplingParams:
             v = getattr(self, name)
             if not (np.isfinite(v) or (name == "look_speed" and v == np.inf)) or v < 0:
                 raise KdsmError(f"coupling.{name}: expected a non-negative number, got {v}")
+        if self.strand_drag is not None and not (np.isfinite(self.strand_drag) and self.strand_drag >= 0):
+            raise KdsmError(f"coupling.strand_drag: expected a non-negative number, got {self.strand_drag}")
         if not 0.0 <= self.retention <= 1.0:
             raise KdsmError(f"coupling.retention: expected a wetness in [0, 1], got {self.retention}")
         if self.hair_radius is not None and not self.hair_radius > 0:
@@ -130,8 +141,10 @@ class CoupledScene:
     mode        "dynamic-mesh" (the hair on a dynamic KDSM that floats, sags and is dragged
                 by the water), "dynamic-mesh+strands" (plus the strands within a cell of the
                 water surface activated for individual simulation, at most
-                extras["dynamics"]["max_active"], see kdsm.dynamics) or "kinematic" (the
-                hair on the skinned KDSM)
+                extras["dynamics"]["max_active"], see kdsm.dynamics; the water drags their
+                submerged particles, `CouplingParams.strand_drag`), "strands" (the same
+                strands targeting the hair on the skinned KDSM) or "kinematic" (the hair on
+                the skinned KDSM)
     """
 
     name: str
@@ -238,9 +251,12 @@ class CoupledRun:
         self.hair_cfg = None
         self.hair_sim = None
         self.touching = np.zeros(self.groom.strand_count, bool)
-        if scene.mode == "dynamic-mesh+strands":
-            from kdsm import dynamics
+        # The water's drag on the simulated strands for the next frame: rate (P,) 1/s, flow (P,3) m/s.
+        self.strand_drag = (np.zeros(0), np.zeros((0, 3)))
+        from kdsm import dynamics
 
+        self.uses_mesh = dynamics.uses_mesh({"mode": scene.mode})
+        if dynamics.uses_strands({"mode": scene.mode}):
             self.hair_cfg = dynamics.config(self.body.extras, scene.mode)
 
     # --- checkpoint (kdsm.checkpoint) ---
@@ -250,7 +266,8 @@ class CoupledRun:
         `state()`, wetness, look, the previous poses, the next dynamic KDSM inputs)."""
         em, drag, flow = self.mesh_inputs
         own = {"wetness": self.wetness, "look": self.look.value, "phi_hair": self.phi_hair,
-               "touching": self.touching, "water_mass": em, "water_drag": drag, "water_flow": flow}
+               "touching": self.touching, "water_mass": em, "water_drag": drag, "water_flow": flow,
+               "strand_drag_rate": self.strand_drag[0], "strand_drag_flow": self.strand_drag[1]}
         if self.prev_kdsm is not None:
             own["prev_kdsm"] = self.prev_kdsm
             own["prev_body"] = self.prev_body
@@ -265,6 +282,7 @@ class CoupledRun:
         self.wetness, self.look.value, self.phi_hair = own["wetness"], own["look"], own["phi_hair"]
         self.touching = own["touching"]
         self.mesh_inputs = (own["water_mass"], own["water_drag"], own["water_flow"])
+        self.strand_drag = (own["strand_drag_rate"], own["strand_drag_flow"])
         self.prev_kdsm, self.prev_body = own.get("prev_kdsm"), own.get("prev_body")
         if ck.part("mesh") is not None:
             self.mesh = checkpoint.restored_mesh(self.kdsm, self._mesh_cfg(), self.frame_dt, ck.part("mesh"))
@@ -292,7 +310,7 @@ class CoupledRun:
         "water_surface" ((V,3), (T,3)) or None, "stats"}."""
         ws, c = self.scene.water, self.scene.coupling
         hair_t, water_t = _Timer(), _Timer()
-        deform = self._deform if self.scene.mode != "kinematic" else None
+        deform = self._deform if self.uses_mesh else None
         body_v, hair, kdsm_v, st = compute_frame(self.ctx, frame, hair_t, deform)
         active = 0
         if self.hair_cfg is not None:
@@ -303,6 +321,7 @@ class CoupledRun:
                     self.hair_sim = DynamicHair(self.groom, self.hair_cfg, hair)
                 else:
                     self.hair_sim.sim.set_triggered(self.touching)
+                    self.hair_sim.sim.set_drag(*self.strand_drag)
                     hair, rep = self.hair_sim.step(frame, hair, self.frame_dt, body_v, self.body.triangles,
                                                    self.thickness)
                     active = int(rep["active_strands"])
@@ -350,10 +369,14 @@ class CoupledRun:
                                                   c.absorption, c.retention, c.drip, c.dry, c.diffusion)
                 self.look.value = _core.wetness_look(self.look.value, self.wetness, self.phi_hair,
                                                      np.array([c.look_speed], np.float64), self.frame_dt)
-                if self.scene.mode != "kinematic":
-                    self._mesh_inputs(kv)
+                cell_v = np.ascontiguousarray(self.sim.cell_velocity(), np.float64)
+                if self.uses_mesh:
+                    self._mesh_inputs(kv, cell_v)
                 if self.hair_cfg is not None:
                     self.touching = self._touching(ws.h)
+                    if c.strand_rate() > 0:
+                        self.strand_drag = _core.strand_water_drag(tuple(ws.dims), ws.h, tuple(ws.origin), phi, cell_v,
+                                                                   hair, c.strand_rate())
             stats.update({
                 "water_volume": float(wst["water_volume"]), "water_substeps": int(wst["substeps"]),
                 "pressure_iterations": int(wst["pressure_iterations"]),
@@ -376,6 +399,7 @@ class CoupledRun:
             "wet_strands": int(np.logical_or.reduceat(sub, starts).sum()) if len(starts) else 0,
             "triggered_strands": int(self.touching.sum()),
             "active_strands": active,
+            "strand_drag_particles": int((self.strand_drag[0] > 0).sum()),
             "wetness": {"mean": float(self.wetness.mean()), "max": float(self.wetness.max(initial=0.0))},
             "look": {"mean": float(look_used.mean()), "max": float(look_used.max(initial=0.0))},
             "max_length_error": st["max_length_error"], "max_penetration": st["max_penetration"],
@@ -416,8 +440,9 @@ class CoupledRun:
             out[keep] = True
         return out
 
-    def _mesh_inputs(self, kdsm_v: np.ndarray) -> None:
-        """The dynamic KDSM's next-frame water mass (V,) kg, drag (V,) N·s/m and flow (V,3) m/s."""
+    def _mesh_inputs(self, kdsm_v: np.ndarray, cell_velocity: np.ndarray) -> None:
+        """The dynamic KDSM's next-frame water mass (V,) kg, drag (V,) N·s/m and flow (V,3) m/s
+        from the water's `cell_velocity` (cells, 3) m/s."""
         ws, c = self.scene.water, self.scene.coupling
         emb = self.embedding
         sub = (self.phi_hair < 0).astype(np.float64)
@@ -430,8 +455,7 @@ class CoupledRun:
         base = self.mesh.mass
         water_mass = c.water_ratio * base * share
         drag = c.water_drag * (base + water_mass) * sub_share
-        flow = _core.sample_cell_vectors(tuple(ws.dims), ws.h, tuple(ws.origin),
-                                         np.ascontiguousarray(self.sim.cell_velocity(), np.float64), kdsm_v)
+        flow = _core.sample_cell_vectors(tuple(ws.dims), ws.h, tuple(ws.origin), cell_velocity, kdsm_v)
         self.mesh_inputs = (water_mass, drag, np.ascontiguousarray(flow, np.float64))
 
 

@@ -80,6 +80,16 @@ def _stage_extras(sf: SceneFile, spec) -> None:
         _set_dynamics(sf, spec, mode)
     if sf.styles is not None:
         extras["styles"] = {k: v for k, v in sf.styles.items() if k != "from_water"}
+        if "regions" in extras["styles"]:
+            # The regions on this body, before anything runs (a region matching no joint is an error).
+            from kdsm.styles import strand_regions
+
+            r = extras["styles"]["regions"]
+            try:
+                which = strand_regions(spec.body, spec.groom, list(r["keys"]))
+            except KdsmError as e:
+                raise KdsmError(f"{sf.path}: {e}") from None
+            extras["styles"]["regions"] = {**r, "strand_region": which}
 
 
 def _water_scene(sf: SceneFile, name: str, frames: int, fps: float, solids=None):

@@ -78,15 +78,16 @@ def config(extras: dict, mode: str | None = None) -> dict | None:
     return out
 
 
-def region_strands(body, groom: Groom, regions) -> np.ndarray:
+def region_strands(body, groom: Groom, regions, what: str = "hair.simulate_regions") -> np.ndarray:
     """(S,) bool: the strands whose root's dominant joint (by the skin weights of its root
-    triangle, interpolated at the root) has a name containing one of `regions`."""
+    triangle, interpolated at the root) has a name containing one of `regions`. Errors name
+    the field `what`."""
     if body.skeleton is None or body.skin_weights is None:
-        raise KdsmError("hair.simulate_regions: the body has no skeleton to take regions from")
+        raise KdsmError(f"{what}: the body has no skeleton to take regions from")
     names = body.skeleton.names
     hit = np.array([any(r in n for r in regions) for n in names], bool)
     if not hit.any():
-        raise KdsmError(f"hair.simulate_regions: no joint name contains any of {list(regions)} "
+        raise KdsmError(f"{what}: no joint name contains any of {list(regions)} "
                         f"(joints: {', '.join(names)})")
     tri = body.triangles[groom.root_triangle.astype(np.int64)]
     w = np.einsum("sc,scj->sj", groom.root_bary.astype(np.float64), body.skin_weights[tri].astype(np.float64))

@@ -7,7 +7,7 @@ engine orchestration), kept once here."""
 HAIR_MODES = ("kinematic", "strands", "dynamic-mesh", "dynamic-mesh+strands")
 #: The hair modes that simulate (sequential in time).
 DYNAMIC_MODES = HAIR_MODES[1:]
-#: The hair modes of a hair-in-water run (its strands are activated by the water).
-COUPLED_MODES = ("kinematic", "dynamic-mesh", "dynamic-mesh+strands")
+#: The hair modes of a hair-in-water run (its strands are activated and dragged by the water).
+COUPLED_MODES = HAIR_MODES
 #: Pushout against the exact deformed body, or by the body's distance carried by the KDSM.
 PUSHOUTS = ("exact", "kdsm")

@@ -257,14 +257,18 @@ MAKER_FIELDS = {
 _MAKER_OPTIONS = {"dry": (), "clump": ("spacing", "count", "strength", "profile"),
                   "sag": ("hair_mass", "water_ratio", "k_anchor"),
                   "matte": ("offset", "strength", "clump_spacing"), "import": ("path",)}
-WETNESS_SOURCES = ("water_line", "keys", "water")
+WETNESS_SOURCES = ("water_line", "keys", "regions", "water")
 WETNESS_FIELDS = {
     "source": Field("str", None, choices=WETNESS_SOURCES,
-                    doc="water_line: a keyed water height; keys: one keyed value; water: the [water] simulation"),
+                    doc="water_line: a keyed water height; keys: one keyed value; regions: a keyed value per "
+                        "body region; water: the [water] simulation"),
     "times": Field("numbers", None, unit="s", doc="water_line, keys: key times, increasing"),
     "heights": Field("numbers", None, unit="m", doc="water_line: the water height (+y) at each time"),
     "values": Field("numbers", None, doc="keys: the wetness in [0, 1] at each time"),
     "band": Field("number", 0.1, 0.0, open_lo=True, unit="m", doc="water_line: fully wet this far below the line"),
+    "regions": Field("table", None, doc="regions: joint-name substring -> [[time s, wetness], ...], times "
+                                        "increasing, wetness in [0, 1], linear between keys"),
+    "default": Field("number", 0.0, 0.0, 1.0, doc="regions: the wetness of strands in no listed region"),
 }
 SPEED_FIELDS = {
     "default": Field("number", math.inf, 0.0, open_lo=True, unit="1/s",
@@ -280,6 +284,31 @@ def _times(path: Path, where: str, v, *, values_in: tuple[float, float] | None =
     if values_in is not None and not all(values_in[0] <= x <= values_in[1] for x in v):
         raise KdsmError(f"{path}: {where}: expected values in [{values_in[0]:g}, {values_in[1]:g}], found {v!r}")
     return [float(x) for x in v]
+
+
+def _wetness_regions(path: Path, w: dict) -> dict:
+    """[styles.wetness] source "regions": {"keys": region -> (times, values), "default": w}."""
+    if "regions" not in w:
+        raise KdsmError(f"{path}: styles.wetness.regions: required field is missing")
+    table = check(path, "styles.wetness.regions", WETNESS_FIELDS["regions"], w["regions"])
+    if not table:
+        raise KdsmError(f"{path}: styles.wetness.regions: expected at least one region, found none")
+    keys = {}
+    for name, v in table.items():
+        where = f"styles.wetness.regions.{name}"
+        if not name:
+            raise KdsmError(f"{path}: styles.wetness.regions: expected joint-name substrings, found an empty name")
+        if not (isinstance(v, list) and v and all(isinstance(p, list) and len(p) == 2 and _num(p[0]) and _num(p[1])
+                                                  and math.isfinite(p[0]) and math.isfinite(p[1]) for p in v)):
+            raise KdsmError(f"{path}: {where}: expected a list of [time s, wetness] pairs, found {v!r}")
+        times, values = [float(p[0]) for p in v], [float(p[1]) for p in v]
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise KdsmError(f"{path}: {where}: expected increasing times in seconds, found {times!r}")
+        if not all(0.0 <= x <= 1.0 for x in values):
+            raise KdsmError(f"{path}: {where}: expected wetness values in [0, 1], found {values!r}")
+        keys[name] = (times, values)
+    default = check(path, "styles.wetness.default", WETNESS_FIELDS["default"], w.get("default", 0.0))
+    return {"keys": keys, "default": default}
 
 
 def _included(path: Path, table: dict) -> dict:
@@ -333,7 +362,8 @@ def styles_section(path: Path, table: dict) -> dict:
     w = t["wetness"] or {"source": "keys", "times": [0.0], "values": [0.0]}
     w = dict(w)
     source = check(path, "styles.wetness.source", WETNESS_FIELDS["source"], w.pop("source", None))
-    allowed = {"water_line": ("times", "heights", "band"), "keys": ("times", "values"), "water": ()}[source]
+    allowed = {"water_line": ("times", "heights", "band"), "keys": ("times", "values"),
+               "regions": ("regions", "default"), "water": ()}[source]
     for key in w:
         if key not in allowed:
             raise KdsmError(f"{path}: styles.wetness.{key}: not a field of source {source!r} "
@@ -359,6 +389,8 @@ def styles_section(path: Path, table: dict) -> dict:
             raise KdsmError(f"{path}: styles.wetness.values: expected {len(times)} values (one per time), "
                             f"found {len(values)}")
         cfg["wetness"] = {"times": times, "values": values}
+    elif source == "regions":
+        cfg["regions"] = _wetness_regions(path, w)
     else:
         cfg["from_water"] = True
     sp = validate(path, "styles.speed", t["speed"] or {}, SPEED_FIELDS)
@@ -432,6 +464,9 @@ def _coupling_fields() -> dict[str, Field]:
                                                                 "dynamic KDSM's mass"),
         "water_drag": Field("number", d.water_drag, 0.0, unit="1/s",
                             doc="drag of submerged hair's dynamic KDSM toward the water velocity"),
+        "strand_drag": Field("number", d.strand_drag, 0.0, unit="1/s",
+                             doc="drag of the water on individually simulated strands' submerged particles "
+                                 "(force: rate × particle mass × relative velocity; default: water_drag; 0: off)"),
         "wet_threshold": Field("number", d.wet_threshold, 0.0, 1.0, doc="wetness above which a particle counts as wet"),
         "start_soaked": Field("bool", d.start_soaked, doc="hair under water at the first frame starts fully wet"),
     }

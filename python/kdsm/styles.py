@@ -216,8 +216,25 @@ class StyleSet:
 # --- wetness sources and the interpolation speed ---
 
 
+class _OneCurve:
+    """A wetness source with one water curve for every particle (`curve(groom)`: key times s,
+    values, scale, per-particle level (P,)); `look` follows it in closed form."""
+
+    def look(self, groom: Groom, speed: np.ndarray, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """(P,) float32 in [0,1]: each particle's look at time `t` (s) at `speed` (P,) float32
+        1/s (inf: no lag), into `out` (P,) when given."""
+        # The curve and the per-particle levels are the same every frame: built once per groom.
+        cache = self.__dict__.get("_curve")
+        if cache is None or cache[0] is not groom:
+            times, values, scale, level = self.curve(groom)
+            cache = self.__dict__["_curve"] = (groom, times, values, float(scale),
+                                                np.ascontiguousarray(level, np.float32))
+        _, times, values, scale, level = cache
+        return _core.lagged_wetness(times, values, scale, level, speed, float(t), out=out)
+
+
 @dataclass
-class WetnessCurve:
+class WetnessCurve(_OneCurve):
     """Wetness over time, the same for every particle: piecewise linear keys (s, [0,1])."""
 
     times: list[float]
@@ -228,7 +245,7 @@ class WetnessCurve:
 
 
 @dataclass
-class WaterLine:
+class WaterLine(_OneCurve):
     """A rising water line: height (m, +y) over time (piecewise linear keys); a particle is
     fully wet `band` m below the line, dry above it (its rest-pose height is used)."""
 
@@ -243,11 +260,59 @@ class WaterLine:
         return list(map(float, self.times)), list(map(float, self.heights)), 1.0 / float(self.band), level
 
 
+@dataclass
+class RegionWetness:
+    """Wetness keyed per body region. `keys` maps a joint-name substring to its keys (times
+    s, strictly increasing; wetness values in [0,1]; linear between keys, held outside them).
+    A region is the strands whose root's dominant joint has a name containing it (as
+    `[hair] simulate_regions`, `kdsm.dynamics.region_strands`); every particle of a strand
+    takes its root's region's wetness, a strand in several regions the first listed's, and a
+    strand in none `default`. `strand_region` (S,) uint32: each strand's index in `keys`
+    (len(keys): none), from `bind` when not given."""
+
+    keys: dict[str, tuple[list[float], list[float]]]
+    default: float = 0.0
+    strand_region: np.ndarray | None = None
+
+    def bind(self, body: Body, groom: Groom) -> np.ndarray:
+        """(S,) uint32 `strand_region` of `groom` on `body` (kept); KdsmError naming a region
+        that matches no joint."""
+        if self.strand_region is None:
+            self.strand_region = strand_regions(body, groom, list(self.keys))
+        return self.strand_region
+
+    def look(self, groom: Groom, speed: np.ndarray, t: float, out: np.ndarray | None = None) -> np.ndarray:
+        """(P,) float32 in [0,1]: each particle's look at time `t` (s) following its region's
+        wetness at `speed` (P,) float32 1/s (inf: no lag), into `out` (P,) when given."""
+        if self.strand_region is None:
+            raise KdsmError("styles.wetness.regions: not bound to a body (RegionWetness.bind)")
+        cache = self.__dict__.get("_region")
+        if cache is None or cache[0] is not groom:
+            counts = np.diff(groom.strand_offsets.astype(np.int64))
+            particle = np.ascontiguousarray(np.repeat(np.asarray(self.strand_region, np.uint32), counts))
+            cache = self.__dict__["_region"] = (groom, particle)
+        times = [list(map(float, k[0])) for k in self.keys.values()] + [[0.0]]
+        values = [list(map(float, k[1])) for k in self.keys.values()] + [[float(self.default)]]
+        return _core.lagged_wetness_regions(times, values, cache[1], speed, float(t), out=out)
+
+
+def strand_regions(body: Body, groom: Groom, names: list[str], where: str = "styles.wetness.regions") -> np.ndarray:
+    """(S,) uint32: each strand's region, the index in `names` of the first joint-name
+    substring its root's dominant joint contains (kdsm.dynamics.region_strands), len(names)
+    for none. KdsmError naming `where`.NAME for a name that matches no joint."""
+    from kdsm.dynamics import region_strands
+
+    out = np.full(groom.strand_count, len(names), np.uint32)
+    for i in reversed(range(len(names))):  # the first listed wins
+        out[region_strands(body, groom, [names[i]], what=f"{where}.{names[i]}")] = i
+    return out
+
+
 def lagged_wetness(source, groom: Groom, speed: np.ndarray, t: float) -> np.ndarray:
     """(P,) float32 in [0,1]: each particle's look at time `t` (s), following the water of
-    `source` (WetnessCurve or WaterLine) at `speed` (P,) 1/s (inf: no lag), in closed form."""
-    times, values, scale, level = source.curve(groom)
-    return _core.lagged_wetness(times, values, float(scale), level, np.ascontiguousarray(speed, np.float32), float(t))
+    `source` (WetnessCurve, WaterLine or a bound RegionWetness) at `speed` (P,) 1/s (inf: no
+    lag), in closed form."""
+    return source.look(groom, np.ascontiguousarray(speed, np.float32), t)
 
 
 def vertex_field_at_particles(kdsm: Kdsm, embedding: Embedding, values: np.ndarray) -> np.ndarray:
@@ -389,33 +454,33 @@ class StyleRun:
 
     def wetness(self, groom: Groom, frame: int, out: np.ndarray | None = None) -> np.ndarray:
         """(P,) float32: each particle's look at `frame`, into `out` (P,) when given."""
-        # The water curve and the per-particle rest heights are the same every frame: build
-        # them once per groom (no per-frame (P,) copies).
-        cache = getattr(self, "_curve_cache", None)
-        if cache is None or cache[0] is not groom or cache[6] is not self.speed or cache[7] is not self.source:
-            times, values, scale, level = self.source.curve(groom)
-            cache = (groom, times, values, float(scale), np.ascontiguousarray(level, np.float32),
-                     np.ascontiguousarray(self.speed, np.float32), self.speed, self.source)
-            self._curve_cache = cache
-        _, times, values, scale, level, speed = cache[:6]
-        return _core.lagged_wetness(times, values, scale, level, speed, float(frame / self.fps), out=out)
+        # The speed as float32, once (no per-frame (P,) copies).
+        cache = getattr(self, "_speed_cache", None)
+        if cache is None or cache[0] is not self.speed:
+            cache = self._speed_cache = (self.speed, np.ascontiguousarray(self.speed, np.float32))
+        return self.source.look(groom, cache[1], float(frame / self.fps), out=out)
 
 
 def _source(cfg: dict):
     if "water_line" in cfg:
         w = cfg["water_line"]
         return WaterLine(list(w["times"]), list(w["heights"]), float(w.get("band", 0.1)))
+    if "regions" in cfg:
+        r = cfg["regions"]
+        return RegionWetness({k: (list(t), list(v)) for k, (t, v) in r["keys"].items()}, float(r.get("default", 0.0)),
+                             r.get("strand_region"))
     if "wetness" in cfg:
         w = cfg["wetness"]
         return WetnessCurve(list(w["times"]), list(w["values"]))
-    raise KdsmError("styles: give 'water_line' or 'wetness'")
+    raise KdsmError("styles: give 'water_line', 'regions' or 'wetness'")
 
 
 def build_style_run(cfg: dict, body: Body, groom: Groom, kdsm: Kdsm, embedding: Embedding, *,
                     thickness: float, bound: StyleSet | None = None) -> StyleRun:
     """The styles of `cfg` (body.extras["styles"]): `makers` maps a style name to its maker
     (`{"maker": "dry" | "clump" | "sag" | "matte" | "import", "knot": w, "render": {...}, ...}`),
-    plus the water (`water_line` or `wetness`) and the speed field (`speed`: `regions`,
+    plus the water (`water_line`, `regions` (`keys`: region → (times, values), `default`,
+    optional `strand_region` (S,)) or `wetness`) and the speed field (`speed`: `regions`,
     `default`). `bound`: styles made and bound before (e.g. loaded from a run's styles.npz),
     used instead of running the makers when they hold the same style names."""
     if bound is not None and (sorted(bound.names()) != sorted(cfg["makers"]) or not all(
@@ -425,7 +490,10 @@ def build_style_run(cfg: dict, body: Body, groom: Groom, kdsm: Kdsm, embedding: 
     ss = bound if bound is not None else _make_styles(cfg, body, groom, kdsm, embedding, thickness)
     sp = cfg.get("speed", {})
     speed = region_speed(kdsm, embedding, body, dict(sp.get("regions", {})), float(sp.get("default", np.inf)))
-    return StyleRun(ss, _source(cfg), speed, body.fps)
+    source = _source(cfg)
+    if isinstance(source, RegionWetness):
+        source.bind(body, groom)
+    return StyleRun(ss, source, speed, body.fps)
 
 
 def _make_styles(cfg: dict, body: Body, groom: Groom, kdsm: Kdsm, embedding: Embedding, thickness: float) -> StyleSet:

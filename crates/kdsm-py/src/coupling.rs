@@ -1,6 +1,6 @@
 //! Bindings of the hair–water coupling (kdsm_core::coupling): porosity, the per-cell drag
 //! hook, sampling of water fields, the wetness model and the vertex gather. Conversions only.
-use kdsm_core::coupling::{cells, porosity, sample, transfer, wetness};
+use kdsm_core::coupling::{cells, porosity, sample, strand_drag, transfer, wetness};
 use kdsm_core::geometry::tet_locator::TetLocator;
 use kdsm_core::water::grid::MacGrid;
 use numpy::{PyArray1, PyReadonlyArray1, PyReadonlyArray2};
@@ -158,6 +158,34 @@ fn sample_cell_vectors<'py>(
     Ok(to_numpy_rows(py, out)?.into_any())
 }
 
+/// strand_water_drag(dims, h m, origin (3,) m, phi (N,) f64 m, velocity (N,3) f64 m/s, points
+/// (P,3) f32 m, rate 1/s) -> (rate (P,) f64 1/s, flow (P,3) f64 m/s): the water's drag on
+/// simulated strand particles (kdsm_core::coupling::strand_drag): `rate` where the particle
+/// is under water (phi < 0 there), 0 elsewhere, toward the water velocity there.
+#[pyfunction]
+#[allow(clippy::too_many_arguments)]
+fn strand_water_drag<'py>(
+    py: Python<'py>,
+    dims: [usize; 3],
+    h: f64,
+    origin: [f64; 3],
+    phi: PyReadonlyArray1<'py, f64>,
+    velocity: PyReadonlyArray2<'py, f64>,
+    points: PyReadonlyArray2<'py, f32>,
+    rate: f64,
+) -> PyResult<Bound<'py, PyAny>> {
+    let grid = grid_arg(dims, h, origin)?;
+    let ph = flat(&phi, "phi", Some(grid.cell_count()))?;
+    let vel = rows::<f64, 3>(&velocity, "velocity", "float64")?;
+    check_count("velocity", vel.len(), grid.cell_count(), "rows, one per cell")?;
+    let p = rows::<f32, 3>(&points, "points", "float32")?;
+    if !(rate >= 0.0 && rate.is_finite()) {
+        return Err(PyValueError::new_err(format!("rate: expected a non-negative drag rate in 1/s, got {rate}")));
+    }
+    let (rates, flows): (Vec<f64>, Vec<[f64; 3]>) = py.detach(|| strand_drag::strand_water_drag(&grid, ph, vel, p, rate).into_iter().unzip());
+    Ok((PyArray1::from_vec(py, rates), to_numpy_rows(py, flows)?).into_pyobject(py)?.into_any())
+}
+
 /// wetness_step(wetness (P,) f64, phi (P,) f64 m, points (P,3) f32 m, strand_offsets (S+1,)
 /// u32, dt s, absorption 1/s, retention [0,1], drip 1/s, dry 1/s, diffusion m²/s) -> (P,)
 /// f64: one frame of the wetness model (kdsm_core::coupling::wetness), submerged where phi < 0.
@@ -251,6 +279,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(hair_water_drag, m)?)?;
     m.add_function(wrap_pyfunction!(sample_cells, m)?)?;
     m.add_function(wrap_pyfunction!(sample_cell_vectors, m)?)?;
+    m.add_function(wrap_pyfunction!(strand_water_drag, m)?)?;
     m.add_function(wrap_pyfunction!(wetness_step, m)?)?;
     m.add_function(wrap_pyfunction!(wetness_look, m)?)?;
     m.add_function(wrap_pyfunction!(gather_at_vertices, m)?)?;

@@ -70,6 +70,23 @@ impl HairSim {
         Ok(())
     }
 
+    /// set_drag(rate (P,) or (0,) f64 1/s, flow (P,3) or (0,3) f64 m/s): the external-force
+    /// hook, a drag `rate · mass · (flow − v)` on each particle on the frames that follow,
+    /// until set again (none when empty; e.g. the water's, kdsm_core::coupling::strand_drag).
+    fn set_drag(&mut self, rate: PyReadonlyArray1<'_, f64>, flow: PyReadonlyArray2<'_, f64>) -> PyResult<()> {
+        let r = flat(&rate, "rate", None)?;
+        let f = rows::<f64, 3>(&flow, "flow", "float64")?;
+        let p = self.sim.x.len();
+        if r.len() != f.len() || (!r.is_empty() && r.len() != p) {
+            return Err(PyValueError::new_err(format!("rate, flow: expected {p} rows each (one per particle) or none, got {} and {}", r.len(), f.len())));
+        }
+        if r.iter().any(|x| !(*x >= 0.0 && x.is_finite())) || f.iter().flatten().any(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err("rate, flow: expected finite values, rates non-negative (1/s)"));
+        }
+        self.sim.drag = r.iter().copied().zip(f.iter().copied()).collect();
+        Ok(())
+    }
+
     /// state() -> dict of numpy arrays: x, v (P,3) f64 m, m/s; mode (S,) u8 (0 kinematic, 1
     /// active, 2 returning) with clock (S,) f64 s (since the last trigger / since the return
     /// began); return_offset, return_velocity (P,3) f64 (the analytic return's start);

@@ -111,6 +111,41 @@ fn lagged_wetness<'py>(
     Ok(out.into_array())
 }
 
+/// (P,) float32: each particle's lagged look at time `t` (s) when every body region has its
+/// own wetness curve: particle p follows curve `region[p]` (keys `times[r]`, s, and
+/// `values[r]`, wetness) at `speed` (P,) 1/s (inf: no lag); into `out` (P,) when given.
+#[pyfunction]
+#[pyo3(signature = (times, values, region, speed, t, out = None))]
+fn lagged_wetness_regions<'py>(
+    py: Python<'py>,
+    times: Vec<Vec<f32>>,
+    values: Vec<Vec<f32>>,
+    region: PyReadonlyArray1<'py, u32>,
+    speed: PyReadonlyArray1<'py, f32>,
+    t: f64,
+    out: Option<PyReadwriteArray1<'py, f32>>,
+) -> PyResult<Bound<'py, PyArray1<f32>>> {
+    if times.len() != values.len() || times.is_empty() {
+        return Err(PyValueError::new_err("times, values: expected one curve each per region, at least one"));
+    }
+    let curves: Vec<wetness::Curve> = times.into_iter().zip(values).map(|(times, values)| wetness::Curve { times, values }).collect();
+    if let Some(i) = curves.iter().position(|c| !c.is_valid()) {
+        return Err(PyValueError::new_err(format!("curve {i}: expected as many values as times, finite, times strictly increasing")));
+    }
+    if !t.is_finite() {
+        return Err(PyValueError::new_err("t must be finite"));
+    }
+    let rg = flat(&region, "region", None)?;
+    if rg.iter().any(|&r| r as usize >= curves.len()) {
+        return Err(PyValueError::new_err(format!("region: expected indices below {} (one per curve)", curves.len())));
+    }
+    let sp = flat(&speed, "speed", Some(rg.len()))?;
+    let mut out = out_flat::<f32>(py, out, rg.len(), "out")?;
+    let o = out.as_mut_slice();
+    py.detach(|| wetness::lagged_wetness_regions(&curves, rg, sp, t, o));
+    Ok(out.into_array())
+}
+
 /// (P,C) float32: per-particle attributes, the ramp blend at `wetness` (P,) of the styles'
 /// rows of `values` (S,C) along `knots` (S,).
 #[pyfunction]
@@ -338,6 +373,7 @@ fn sag_settle<'py>(
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(style_blend_step, m)?)?;
     m.add_function(wrap_pyfunction!(lagged_wetness, m)?)?;
+    m.add_function(wrap_pyfunction!(lagged_wetness_regions, m)?)?;
     m.add_function(wrap_pyfunction!(blend_attributes, m)?)?;
     m.add_function(wrap_pyfunction!(style_primvars, m)?)?;
     m.add_function(wrap_pyfunction!(clump_centres, m)?)?;

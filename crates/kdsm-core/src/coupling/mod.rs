@@ -10,13 +10,15 @@
 //! `wetness` (per-particle absorption, spreading along the strand, retention, drip and dry;
 //! the style look that lags it), `transfer` (particle fields gathered at the KDSM vertices:
 //! the dynamic mesh's water mass and its drag toward the water velocity), `hairless` (the
-//! drag the water feels from a body moving through it).
+//! drag the water feels from a body moving through it), `strand_drag` (the water's drag on
+//! individually simulated strands, per particle, the dynamic mesh's law).
 //! Units are SI (m, s, kg).
 
 pub mod cells;
 pub mod hairless;
 pub mod porosity;
 pub mod sample;
+pub mod strand_drag;
 pub mod transfer;
 pub mod wetness;
 

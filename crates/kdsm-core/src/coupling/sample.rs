@@ -8,7 +8,7 @@ use crate::water::grid::MacGrid;
 /// when `p` lies outside the domain box. Points between the outermost centres and the walls
 /// clamp to the outer centres.
 #[inline]
-fn stencil(grid: &MacGrid, p: [f64; 3]) -> Option<([usize; 3], [f64; 3])> {
+pub(crate) fn stencil(grid: &MacGrid, p: [f64; 3]) -> Option<([usize; 3], [f64; 3])> {
     let mut base = [0usize; 3];
     let mut frac = [0.0; 3];
     for a in 0..3 {
@@ -26,7 +26,7 @@ fn stencil(grid: &MacGrid, p: [f64; 3]) -> Option<([usize; 3], [f64; 3])> {
 
 /// Σ over the 8 corners of the stencil of weight · f(cell index).
 #[inline]
-fn blend<T, F>(grid: &MacGrid, base: [usize; 3], frac: [f64; 3], zero: T, mut f: F) -> T
+pub(crate) fn blend<T, F>(grid: &MacGrid, base: [usize; 3], frac: [f64; 3], zero: T, mut f: F) -> T
 where
     F: FnMut(usize, f64, T) -> T,
 {

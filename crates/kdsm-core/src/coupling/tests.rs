@@ -229,3 +229,116 @@ fn gathered_weights_sum_to_the_particle_count() {
     assert!((w.iter().sum::<f64>() - 5.0).abs() < 1e-6);
     assert!((s.iter().sum::<f64>() - 15.0).abs() < 1e-5);
 }
+
+mod strand_drag {
+    use super::super::strand_drag::strand_water_drag;
+    use crate::dynamics::activation::ActivationParams;
+    use crate::dynamics::hair::{HairSetup, HairSim, StrandKind};
+    use crate::dynamics::strand::{StrandRest, StrandStiffness};
+    use crate::dynamics::substeps::SubstepParams;
+    use crate::water::grid::MacGrid;
+
+    /// A grid whose water fills y < 0.25 (φ = y − 0.25) and moves at u = (1 + x, 0.5, −z).
+    fn pool() -> (MacGrid, Vec<f64>, Vec<[f64; 3]>) {
+        let g = MacGrid::new([4, 6, 5], 0.1, [0.0, 0.0, 0.0]);
+        let c = g.centers();
+        (g, c.iter().map(|p| p[1] - 0.25).collect(), c.iter().map(|p| [1.0 + p[0], 0.5, -p[2]]).collect())
+    }
+
+    #[test]
+    fn only_particles_under_water_get_the_rate_and_the_water_velocity_there() {
+        let (g, phi, u) = pool();
+        // Within the outer cell centres, so trilinear sampling is exact for the linear fields.
+        let pts = [[0.12f32, 0.1, 0.2], [0.3, 0.2, 0.33], [0.2, 0.3, 0.2], [0.31, 0.52, 0.4], [2.0, 0.1, 0.2]];
+        let d = strand_water_drag(&g, &phi, &u, &pts, 7.5);
+        for (p, (rate, flow)) in pts.iter().zip(&d) {
+            let (x, y, z) = (p[0] as f64, p[1] as f64, p[2] as f64);
+            if y < 0.25 && x < 0.4 {
+                assert_eq!(*rate, 7.5, "{p:?}");
+                for (a, b) in flow.iter().zip([1.0 + x, 0.5, -z]) {
+                    assert!((a - b).abs() < 1e-12, "{p:?}: {flow:?}");
+                }
+            } else {
+                assert_eq!((*rate, *flow), (0.0, [0.0; 3]), "{p:?} is out of the water");
+            }
+        }
+        assert!(strand_water_drag(&g, &phi, &u, &pts, 0.0).iter().all(|d| *d == (0.0, [0.0; 3])));
+    }
+
+    /// Strands of `n` particles 1 cm apart along x, roots at z = 0.02 s.
+    fn setup(strands: usize, n: usize, k: StrandStiffness, gravity: f64) -> (HairSetup, Vec<[f64; 3]>) {
+        let pts: Vec<[f64; 3]> = (0..strands * n).map(|i| [0.01 * (i % n) as f64, 0.0, 0.02 * (i / n) as f64]).collect();
+        let off: Vec<u32> = (0..=strands).map(|s| (s * n) as u32).collect();
+        let setup = HairSetup {
+            rest: StrandRest::new(&off, &pts, &vec![1e-5; pts.len()]),
+            kinds: vec![StrandKind::Simulated; strands],
+            links: vec![[None, None]; strands],
+            shape_preserving: k,
+            simulated: k,
+            gravity: [0.0, gravity, 0.0],
+            activation: ActivationParams::default(),
+            substeps: SubstepParams::default(),
+            length_preservation: false,
+        };
+        (setup, pts)
+    }
+
+    #[test]
+    fn a_free_particle_in_flowing_water_relaxes_to_its_velocity_as_backward_euler_of_exp() {
+        // No springs, no gravity: only the drag acts, m dv/dt = rate m (u − v), so the velocity
+        // relative to the water decays as e^{−rate t}; backward Euler takes (1 + rate h)^{−1}
+        // a substep, exactly.
+        let none = StrandStiffness { edge: 0.0, bend: 0.0, twist: 0.0, altitude: 0.0, anchor: 0.0, zeta: 1.0 };
+        let (setup, pts) = setup(1, 3, none, 0.0);
+        let mut sim = HairSim::new(setup, &pts);
+        let (rate, u) = (3.0, [0.2, -0.1, 0.4]);
+        let v0 = [[0.0; 3], [1.0, 0.5, 0.0], [-0.3, 0.0, 0.6]];
+        sim.v.copy_from_slice(&v0);
+        sim.drag = vec![(rate, u); 3];
+        let dt = 1.0 / 24.0;
+        let (mut t, mut discrete) = (0.0, 1.0);
+        for _ in 0..24 {
+            let r = sim.step_frame(&pts, dt, &[], &[]);
+            let h = dt / r.substeps as f64;
+            discrete /= (1.0 + rate * h).powi(r.substeps as i32);
+            t += dt;
+            for i in 1..3 {
+                for a in 0..3 {
+                    let rel = sim.v[i][a] - u[a];
+                    let want = (v0[i][a] - u[a]) * discrete;
+                    assert!((rel - want).abs() <= 1e-12, "particle {i} axis {a} t {t}: {rel} vs {want}");
+                    // Against the exact law: backward Euler's error per unit time is O(rate² h).
+                    let exact = (v0[i][a] - u[a]) * (-rate * t).exp();
+                    assert!((rel - exact).abs() <= rate * rate * h * t * (v0[i][a] - u[a]).abs() + 1e-15, "{rel} vs {exact}");
+                }
+            }
+        }
+        assert!(discrete < 0.06, "the particles reached the water's velocity: {discrete}");
+        assert_eq!(sim.v[0], [0.0; 3], "the root stays on its target");
+    }
+
+    #[test]
+    fn a_zero_rate_is_exactly_the_simulation_without_drag() {
+        let (setup, pts) = setup(3, 6, StrandStiffness::simulated(), -9.81);
+        let mut plain = HairSim::new(setup.clone(), &pts);
+        let mut zero = HairSim::new(setup.clone(), &pts);
+        let mut wet = HairSim::new(setup, &pts);
+        let p = pts.len();
+        zero.drag = vec![(0.0, [1.0, 2.0, 3.0]); p];
+        // Only the second strand is under water.
+        wet.drag = (0..p).map(|i| if (6..12).contains(&i) { (20.0, [0.0; 3]) } else { (0.0, [0.0; 3]) }).collect();
+        for f in 0..6 {
+            let targets: Vec<[f64; 3]> = pts.iter().map(|q| [q[0], q[1] + 0.002 * f as f64, q[2]]).collect();
+            plain.step_frame(&targets, 1.0 / 24.0, &[], &[]);
+            zero.step_frame(&targets, 1.0 / 24.0, &[], &[]);
+            wet.step_frame(&targets, 1.0 / 24.0, &[], &[]);
+            assert_eq!(plain.x, zero.x, "frame {f}");
+            assert_eq!(plain.v, zero.v, "frame {f}");
+            assert_eq!(plain.x[..6], wet.x[..6], "frame {f}: a dry strand feels nothing");
+            assert_eq!(plain.x[12..], wet.x[12..], "frame {f}: a dry strand feels nothing");
+        }
+        // The wet strand is held back in the still water: it sags less under gravity.
+        let sag = |s: &HairSim| pts[6..12].iter().zip(&s.x[6..12]).map(|(a, b)| a[1] - b[1]).sum::<f64>();
+        assert!(sag(&wet) < 0.9 * sag(&plain), "{} vs {}", sag(&wet), sag(&plain));
+    }
+}

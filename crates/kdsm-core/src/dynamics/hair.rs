@@ -105,6 +105,10 @@ pub struct HairSim {
     /// Strands whose trigger fires from outside on the next frames (e.g. touching water),
     /// #S or empty (none).
     pub triggered: Vec<bool>,
+    /// External-force hook: per particle a drag rate (1/s) toward a flow velocity (m/s), the
+    /// force `rate · mass · (flow − v)` implicit in each substep (e.g. the water's, set by the
+    /// coupling before each frame), #P or empty (none). An input of the next frame, not state.
+    pub drag: Vec<(f64, V3)>,
 }
 
 impl HairSim {
@@ -119,7 +123,7 @@ impl HairSim {
                 *m = StrandMode::Kinematic;
             }
         }
-        HairSim { setup, x: targets.to_vec(), v: vec![[0.0; 3]; p], modes, ret: vec![([0.0; 3], [0.0; 3]); p], targets: targets.to_vec(), target_velocity: vec![[0.0; 3]; p], time: 0.0, triggered: Vec::new() }
+        HairSim { setup, x: targets.to_vec(), v: vec![[0.0; 3]; p], modes, ret: vec![([0.0; 3], [0.0; 3]); p], targets: targets.to_vec(), target_velocity: vec![[0.0; 3]; p], time: 0.0, triggered: Vec::new(), drag: Vec::new() }
     }
 
     fn range(&self, s: usize) -> (usize, usize) {
@@ -311,6 +315,12 @@ impl HairSim {
                 if i == 0 {
                     p.prescribed = Some(t1[g]);
                     return p;
+                }
+                if let Some(&(rate, flow)) = self.drag.get(g) {
+                    if rate > 0.0 {
+                        p.drag = rate * m;
+                        p.flow_velocity = flow;
+                    }
                 }
                 let l = st.rest.anchor_length[g];
                 let ks = stiffness_per_length(k.anchor, l);

@@ -273,6 +273,30 @@ pub fn lagged_wetness(curve: &Curve, scale: f32, level: &[f32], speed: &[f32], t
     });
 }
 
+/// Levels of zero for [`lagged_wetness_regions`]: a region's curve is the wetness itself.
+static ZERO_LEVELS: [f32; RUN] = [0.0; RUN];
+
+/// [`lagged_wetness`] with one wetness curve per body region (`level` 0, `scale` 1): particle
+/// p follows `curves[region[p]]` at `speed[p]` (1/s; ∞: no lag). `region` #P indexes
+/// `curves`; `speed` #P; writes `out` #P ∈ [0, 1]. Each run of particles is cut where the
+/// region changes (a strand's particles share one), so the vectorized run does the work.
+pub fn lagged_wetness_regions(curves: &[Curve], region: &[u32], speed: &[f32], t: f64, out: &mut [f32]) {
+    assert_eq!(region.len(), out.len(), "one region per particle");
+    assert_eq!(speed.len(), out.len(), "one speed per particle");
+    assert!(region.iter().all(|&r| (r as usize) < curves.len()), "a region index past the curves");
+    let at: Vec<AtTime> = curves.iter().map(|c| AtTime::new(c, 1.0, t)).collect();
+    let avx2 = has_avx2();
+    out.par_chunks_mut(RUN).zip(region.par_chunks(RUN).zip(speed.par_chunks(RUN))).with_min_len(16).for_each(|(o, (rg, k))| {
+        let mut a = 0;
+        while a < o.len() {
+            let r = rg[a];
+            let b = a + rg[a..].iter().position(|&x| x != r).unwrap_or(o.len() - a);
+            at[r as usize].lagged_run(avx2, &ZERO_LEVELS[..b - a], &k[a..b], &mut o[a..b]);
+            a = b;
+        }
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -365,6 +389,27 @@ mod tests {
             // Some runs dry and some wet throughout.
             assert!(out[p - RUN..].iter().all(|&w| w == 0.0), "t {t}: the top run is dry");
             assert!(t < 1.0 || out[..RUN].iter().all(|&w| w > 0.0), "t {t}: the bottom run is wet");
+        }
+    }
+
+    #[test]
+    fn each_region_follows_its_own_curve() {
+        let curves = [
+            Curve { times: vec![0.0, 2.0], values: vec![0.0, 1.0] },
+            Curve { times: vec![0.5, 1.0, 3.0], values: vec![1.0, 0.2, 0.6] },
+            Curve { times: vec![0.0], values: vec![0.25] },
+        ];
+        let p = 2 * RUN + 31;
+        // Regions in runs of varying length, crossing the RUN boundaries.
+        let region: Vec<u32> = (0..p).map(|i| ((i / 7 + i / 100) % 3) as u32).collect();
+        let speed: Vec<f32> = (0..p).map(|i| [f32::INFINITY, 1.5, 6.0][i % 3]).collect();
+        for t in [0.0, 0.7, 1.25, 2.5, 4.0] {
+            let mut out = vec![-1f32; p];
+            lagged_wetness_regions(&curves, &region, &speed, t, &mut out);
+            for i in 0..p {
+                let want = lagged(&curves[region[i] as usize], 1.0, 0.0, speed[i] as f64, t).clamp(0.0, 1.0) as f32;
+                assert_eq!(out[i], want, "t {t} particle {i} (region {}, speed {})", region[i], speed[i]);
+            }
         }
     }
 
