@@ -361,9 +361,10 @@ def test_coupled_hair_keeps_its_lengths_and_stays_outside_the_body(coupled_frame
     assert any(fr["triggered"].any() for fr in frames), "some strands are simulated: the split above means something"
 
 
-@pytest.mark.xfail(strict=True, reason="the strands a coupled run simulates end up to 28 % off their groom "
-                                       "lengths (measured at frames 1-2; also with every style dry): to be filed")
 def test_the_strands_a_coupled_run_simulates_keep_their_lengths(coupled_frames):
+    # The strand solver pushes a particle out over the sphere of its rest length around the
+    # previous one (docs/design.md §3.6); pushing it along the normal after the lengths were
+    # restored left these strands up to 28 % off (the moving body caught them 2 cm deep).
     run, frames = coupled_frames["coupled"]
     for f, fr in enumerate(frames[1:], 1):
         err, _ = _strand_length_errors(fr["hair"], run.groom)

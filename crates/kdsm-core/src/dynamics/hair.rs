@@ -11,7 +11,7 @@
 use rayon::prelude::*;
 
 use super::activation::{return_offset, select_active, ActivationParams, StrandMode};
-use super::collision::{resolve, Collider};
+use super::collision::{resolve, resolve_on_sphere, Collider};
 use super::integrator::StepParticle;
 use super::springs::{critical_damping, stiffness_per_length};
 use super::strand::{step_strand, StrandRest, StrandStiffness, StrandWorkspace};
@@ -265,7 +265,11 @@ impl HairSim {
                         let mut v: Vec<V3> = self.v[a..b].to_vec();
                         let parts = self.particles(s, a, b, &t1, &vt, &k);
                         let ok = step_strand(&st.rest, a, b, &mut x, &mut v, &parts, &k, st.gravity, h, ws);
+                        let mut depth: f64 = 0.0;
                         if ok && st.length_preservation {
+                            // Root to tip, each particle put back at its rest distance from the
+                            // final previous one and then pushed out over that sphere, so the
+                            // collisions keep the lengths too.
                             for i in 1..b - a {
                                 let l = st.rest.edge_l0[a + i];
                                 let d = sub(x[i], x[i - 1]);
@@ -275,11 +279,13 @@ impl HairSim {
                                     v[i] = axpy(v[i], 1.0 / h, sub(y, x[i]));
                                     x[i] = y;
                                 }
+                                let (prev, rest) = x.split_at_mut(i);
+                                depth = depth.max(resolve_on_sphere(&all_colliders, prev[i - 1], l, &mut rest[0], &mut v[i], vt[a + i], tau, frame_dt));
                             }
-                        }
-                        let mut depth: f64 = 0.0;
-                        for i in 1..b - a {
-                            depth = depth.max(resolve(&all_colliders, &mut x[i], &mut v[i], vt[a + i], tau, frame_dt));
+                        } else {
+                            for i in 1..b - a {
+                                depth = depth.max(resolve(&all_colliders, &mut x[i], &mut v[i], vt[a + i], tau, frame_dt));
+                            }
                         }
                         (s, x, v, depth, ok)
                     })
