@@ -5,8 +5,6 @@ the drag, a submerged one is not; the "strands" hair mode runs in water. (The an
 e^(−rate·t) of a free particle's velocity relative to the water is checked in the engine's
 tests, where the springs can be switched off.)"""
 import dataclasses
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -88,28 +86,16 @@ def test_a_strand_out_of_the_water_is_exactly_the_undragged_run_and_a_submerged_
     assert np.abs(wet[1][moved[owner]] - dry[1][moved[owner]]).max() > 1e-6
 
 
-FIGURE = Path(__file__).parent / "data" / "RiggedFigure" / "RiggedFigure.gltf"
-
-
 def test_strands_mode_runs_in_water_and_the_water_drags_its_strands(tmp_path):
     import json
 
+    from test_scene_sections import FUR, POOL
+
     f = tmp_path / "pool.toml"
-    f.write_text(f'''
-[body]
-file = "{FIGURE}"
-[groom.generate]
-strands = 150
-particles = 1200
-length = 0.05
-seed = 1
+    f.write_text(FUR + POOL + '''
 [styles.makers.dry]
 maker = "dry"
 knot = 0.0
-[water]
-box = [[-1.0, -0.1, -0.7], [1.0, 1.7, 0.8]]
-cell_size = 0.1
-fill = 0.6
 [hair]
 mode = "strands"
 max_active = 40

@@ -4,22 +4,13 @@ keyed wetness at the frame's time, strands in no region the default; bad regions
 values are one line and exit 2 with nothing written."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from kdsm.cli import main
+from test_scene_sections import FUR as FIGURE_FUR, _write
 
-FIGURE = Path(__file__).parent / "data" / "RiggedFigure" / "RiggedFigure.gltf"
-FUR = f'''
-[body]
-file = "{FIGURE}"
-[groom.generate]
-strands = 150
-particles = 1200
-length = 0.05
-seed = 1
+FUR = FIGURE_FUR + '''
 [styles.makers.dry]
 maker = "dry"
 knot = 0.0
@@ -38,12 +29,6 @@ DEFAULT = 0.125
 
 def _toml_keys(keys: dict) -> str:
     return "{ " + ", ".join(f'"{k}" = {v}' for k, v in keys.items()) + " }"
-
-
-def _write(tmp_path: Path, name: str, text: str) -> Path:
-    p = tmp_path / f"{name}.toml"
-    p.write_text(text)
-    return p
 
 
 def _interp(keys, t: float) -> float:
