@@ -250,6 +250,19 @@ impl HairSim {
                             *x = add(t1[a + k], ho);
                             *v = add(vt[a + k], hv);
                         }
+                        // Each particle's offset fades on its own, which would stretch the
+                        // segments in between: the curve gives the directions, the rest
+                        // lengths the distances, root to tip. (At both ends of the return the
+                        // strand has its lengths already: this changes nothing there.)
+                        if st.length_preservation {
+                            for k in 1..xs.len() {
+                                let d = sub(xs[k], xs[k - 1]);
+                                let dl = norm(d);
+                                if dl > 1e-15 {
+                                    xs[k] = axpy(xs[k - 1], st.rest.edge_l0[a + k] / dl, d);
+                                }
+                            }
+                        }
                         *mode = if since >= act.return_time { StrandMode::Kinematic } else { StrandMode::Returning { since } };
                     }
                 }

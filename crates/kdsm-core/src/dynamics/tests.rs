@@ -320,3 +320,58 @@ fn brushed_hair_stays_out_of_the_brush_and_adaptive_caps_active_strands() {
     // The brush moved the hair it passed (the carpet is dynamic, not just kinematic).
     assert!(moved > 1e-3, "{moved}");
 }
+
+#[test]
+fn a_returning_strand_keeps_its_segment_lengths() {
+    // Horizontal strands sag while a time window activates them, then return to their
+    // (straight) targets along the analytic curve: each particle's offset fades on its own,
+    // the segments in between keep their rest lengths.
+    let (rest, pts) = {
+        let mut pts = Vec::new();
+        let mut off = vec![0u32];
+        for s in 0..4 {
+            for k in 0..8 {
+                pts.push([0.01 * k as f64, 0.0, 0.02 * s as f64]);
+            }
+            off.push(pts.len() as u32);
+        }
+        // Heavy particles, so that the sag (m g / anchor stiffness) is millimetres.
+        let m = vec![1e-3; pts.len()];
+        (StrandRest::new(&off, &pts, &m), pts)
+    };
+    let act = ActivationParams {
+        always_active: false,
+        max_active: 4,
+        settle_time: 0.05,
+        return_time: 0.3,
+        triggers: super::activation::Triggers { contact_margin: None, region: None, window: Some((0.0, 0.2)), deviation: None },
+    };
+    let setup = HairSetup {
+        kinds: vec![StrandKind::Simulated; 4],
+        links: vec![[None, None]; 4],
+        rest: rest.clone(),
+        shape_preserving: StrandStiffness::shape_preserving(),
+        simulated: StrandStiffness::simulated(),
+        gravity: [0.0, -9.81, 0.0],
+        activation: act,
+        substeps: SubstepParams::default(),
+        length_preservation: true,
+    };
+    let mut sim = HairSim::new(setup, &pts);
+    let mut returned = 0;
+    for f in 0..20 {
+        let r = sim.step_frame(&pts, 1.0 / 24.0, &[], &[]);
+        returned = returned.max(r.returning_strands);
+        let sagged = sim.x.iter().zip(&pts).map(|(a, b)| norm(sub(*a, *b))).fold(0.0, f64::max);
+        for s in 0..4 {
+            let (a, b) = (rest.offsets[s] as usize, rest.offsets[s + 1] as usize);
+            for i in a + 1..b {
+                let l = norm(sub(sim.x[i], sim.x[i - 1]));
+                assert!((l - rest.edge_l0[i]).abs() <= 1e-12, "frame {f} particle {i}: {l} vs {}", rest.edge_l0[i]);
+            }
+        }
+        assert!(f != 4 || sagged > 1e-3, "frame {f}: the active strands sag ({sagged} m)");
+    }
+    assert_eq!(returned, 4, "every strand returned");
+    assert!(sim.x.iter().zip(&pts).all(|(a, b)| norm(sub(*a, *b)) < 1e-12), "back on the targets");
+}
