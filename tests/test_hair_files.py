@@ -1,7 +1,11 @@
 """The hair scenes as scene files over built-in bodies: carpet, carpet-adaptive and
 mohawk-long give what their Python builders gave (tests/data/hair_files_reference.npz,
 recorded at 600e01d with `kdsm demo NAME --scale 0.05 --frames N --no-preview`, N = 24 for the
-carpets, whose rod reaches the pad at frame 4, and 3 for mohawk-long); the fields
+carpets, whose rod reaches the pad at frame 4, and 3 for mohawk-long; the files gave it bit
+for bit). The strands' collision response changed after that (a particle is pushed over its
+length sphere, docs/design.md §3.6), moving the carpets' hair by up to 7.9 mm where the rod
+touches it: their last frame's hair was recorded again from the files then; the grooms,
+KDSMs, active strand counts and mohawk-long's hair are still the builders'. The fields
 they brought to every body: [[colliders]], [kdsm] box, [groom.generate] region over a
 built-in or a file body, and the activation window [hair] active_from / active_until."""
 from __future__ import annotations

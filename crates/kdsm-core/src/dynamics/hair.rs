@@ -11,7 +11,7 @@
 use rayon::prelude::*;
 
 use super::activation::{return_offset, select_active, ActivationParams, StrandMode};
-use super::collision::{resolve, Collider};
+use super::collision::{resolve, resolve_on_sphere, Collider};
 use super::integrator::StepParticle;
 use super::springs::{critical_damping, stiffness_per_length};
 use super::strand::{step_strand, StrandRest, StrandStiffness, StrandWorkspace};
@@ -105,6 +105,10 @@ pub struct HairSim {
     /// Strands whose trigger fires from outside on the next frames (e.g. touching water),
     /// #S or empty (none).
     pub triggered: Vec<bool>,
+    /// External-force hook: per particle a drag rate (1/s) toward a flow velocity (m/s), the
+    /// force `rate · mass · (flow − v)` implicit in each substep (e.g. the water's, set by the
+    /// coupling before each frame), #P or empty (none). An input of the next frame, not state.
+    pub drag: Vec<(f64, V3)>,
 }
 
 impl HairSim {
@@ -121,7 +125,7 @@ impl HairSim {
                 *m = StrandMode::Kinematic;
             }
         }
-        HairSim { setup, x: targets.to_vec(), v: vec![[0.0; 3]; p], modes, ret: vec![([0.0; 3], [0.0; 3]); p], targets: targets.to_vec(), target_velocity: vec![[0.0; 3]; p], time: 0.0, triggered: Vec::new() }
+        HairSim { setup, x: targets.to_vec(), v: vec![[0.0; 3]; p], modes, ret: vec![([0.0; 3], [0.0; 3]); p], targets: targets.to_vec(), target_velocity: vec![[0.0; 3]; p], time: 0.0, triggered: Vec::new(), drag: Vec::new() }
     }
 
     fn range(&self, s: usize) -> (usize, usize) {
@@ -248,6 +252,19 @@ impl HairSim {
                             *x = add(t1[a + k], ho);
                             *v = add(vt[a + k], hv);
                         }
+                        // Each particle's offset fades on its own, which would stretch the
+                        // segments in between: the curve gives the directions, the rest
+                        // lengths the distances, root to tip. (At both ends of the return the
+                        // strand has its lengths already; at the end it is its target exactly.)
+                        if st.length_preservation && since < act.return_time {
+                            for k in 1..xs.len() {
+                                let d = sub(xs[k], xs[k - 1]);
+                                let dl = norm(d);
+                                if dl > 1e-15 {
+                                    xs[k] = axpy(xs[k - 1], st.rest.edge_l0[a + k] / dl, d);
+                                }
+                            }
+                        }
                         *mode = if since >= act.return_time { StrandMode::Kinematic } else { StrandMode::Returning { since } };
                     }
                 }
@@ -263,7 +280,11 @@ impl HairSim {
                         let mut v: Vec<V3> = self.v[a..b].to_vec();
                         let parts = self.particles(s, a, b, &t1, &vt, &k);
                         let ok = step_strand(&st.rest, a, b, &mut x, &mut v, &parts, &k, st.gravity, h, ws);
+                        let mut depth: f64 = 0.0;
                         if ok && st.length_preservation {
+                            // Root to tip, each particle put back at its rest distance from the
+                            // final previous one and then pushed out over that sphere, so the
+                            // collisions keep the lengths too.
                             for i in 1..b - a {
                                 let l = st.rest.edge_l0[a + i];
                                 let d = sub(x[i], x[i - 1]);
@@ -273,11 +294,13 @@ impl HairSim {
                                     v[i] = axpy(v[i], 1.0 / h, sub(y, x[i]));
                                     x[i] = y;
                                 }
+                                let (prev, rest) = x.split_at_mut(i);
+                                depth = depth.max(resolve_on_sphere(&all_colliders, prev[i - 1], l, &mut rest[0], &mut v[i], vt[a + i], tau, frame_dt));
                             }
-                        }
-                        let mut depth: f64 = 0.0;
-                        for i in 1..b - a {
-                            depth = depth.max(resolve(&all_colliders, &mut x[i], &mut v[i], vt[a + i], tau, frame_dt));
+                        } else {
+                            for i in 1..b - a {
+                                depth = depth.max(resolve(&all_colliders, &mut x[i], &mut v[i], vt[a + i], tau, frame_dt));
+                            }
                         }
                         (s, x, v, depth, ok)
                     })
@@ -313,6 +336,12 @@ impl HairSim {
                 if i == 0 {
                     p.prescribed = Some(t1[g]);
                     return p;
+                }
+                if let Some(&(rate, flow)) = self.drag.get(g) {
+                    if rate > 0.0 {
+                        p.drag = rate * m;
+                        p.flow_velocity = flow;
+                    }
                 }
                 let l = st.rest.anchor_length[g];
                 let ks = stiffness_per_length(k.anchor, l);
