@@ -358,20 +358,19 @@ pub(crate) fn with_pushout_body<R>(
     };
     // Buried skin by the winding number of the deformed body (hair::folds).
     let winding = FastWinding::new(bv, bt);
-    let buried = BuriedSkin::new(&winding, rt);
-    let roots = buried.root_count();
-    if roots == 0 {
-        let r = f(Some(body.pushout(Some(rt))), out);
-        return (r, FoldCounts { buried_triangles: buried.triangles.iter().filter(|&&b| b).count(), ..Default::default() });
+    let buried = BuriedSkin::new(&winding, &body.distance, rt);
+    let buried_triangles = buried.triangles.iter().filter(|&&b| b).count();
+    if !buried.folds() {
+        return (f(Some(body.pushout(Some(rt))), out), FoldCounts::default());
     }
-    let r = f(Some(body.pushout_folded(Some(rt), &buried.strands)), out);
+    // The inside by the winding number near the folds (kinematic::FoldSide), the way out
+    // toward the free skin.
     let free = BodyDistance::new(bv, &buried.free_triangles(bt));
-    let left = folds::treat_buried_strands(strand_offsets, &buried, &free, &winding, thickness, out);
-    let counts = FoldCounts {
-        buried_triangles: buried.triangles.iter().filter(|&&b| b).count(),
-        buried_roots: roots,
-        buried_particles: left,
-    };
+    let side = kinematic::FoldSide { near_fold: &buried.near_fold, winding: &winding, free: &free };
+    let r = f(Some(body.pushout_folded(Some(rt), &buried.strands, side)), out);
+    let roots = buried.root_count();
+    let left = if roots > 0 { folds::treat_buried_strands(strand_offsets, &buried, &free, &winding, thickness, out) } else { 0 };
+    let counts = FoldCounts { buried_triangles, buried_roots: roots, buried_particles: left };
     (r, counts)
 }
 

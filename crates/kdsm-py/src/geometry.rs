@@ -95,7 +95,7 @@ fn winding_numbers<'py>(
 fn buried_triangles<'py>(py: Python<'py>, vertices: &Bound<'py, PyAny>, triangles: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<bool>>> {
     let (v, t) = mesh(vertices, triangles)?;
     let (v, t) = (&*v, &*t);
-    let out = py.detach(|| FastWinding::new(v, t).buried_triangles(folds::PROBE_OFFSET));
+    let out = py.detach(|| FastWinding::new(v, t).buried_triangles(folds::PROBE_OFFSET, &BodyDistance::new(v, t).crossing_triangles()));
     Ok(PyArray1::from_vec(py, out))
 }
 

@@ -7,6 +7,8 @@
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
+use super::self_intersection::triangles_cross;
+
 mod near_grid;
 pub use near_grid::{NearAnswer, NearGrid};
 
@@ -576,6 +578,62 @@ impl BodyDistance {
     /// Signed distances of many points, parallel over points. `points` #P by 3; returns #P.
     pub fn signed_distances(&self, points: &[[f32; 3]]) -> Vec<f32> {
         points.par_iter().with_min_len(256).map(|&p| self.signed_distance(p)).collect()
+    }
+
+    /// Whether each triangle (#T, the order given to `new`) crosses or touches another one that
+    /// shares no vertex with it ([`triangles_cross`]): the curves where the body passes through
+    /// itself (buried skin is bounded by them, `FastWinding::buried_triangles`). Each
+    /// triangle's box against the BVH, parallel over triangles; each pair is tested once,
+    /// from its lower leaf slot.
+    pub fn crossing_triangles(&self) -> Vec<bool> {
+        let pairs: Vec<(u32, u32)> = (0..self.slot_positions.len())
+            .into_par_iter()
+            .with_min_len(256)
+            .flat_map_iter(|slot| {
+                let me = &self.slot_positions[slot];
+                let (lo, hi) = triangle_box(me);
+                let tri = self.triangles[self.slot_triangle[slot] as usize];
+                let mut hits = Vec::new();
+                let mut stack = [0u32; 64];
+                let mut top = usize::from(!self.nodes.is_empty());
+                while top > 0 {
+                    top -= 1;
+                    let at = stack[top];
+                    let n = &self.nodes[at as usize];
+                    if (0..3).any(|k| n.min[k] > hi[k] || n.max[k] < lo[k]) {
+                        continue;
+                    }
+                    if n.count == 0 {
+                        stack[top] = n.index;
+                        stack[top + 1] = at + 1;
+                        top += 2;
+                        continue;
+                    }
+                    let s = n.index as usize;
+                    for other in s.max(slot + 1)..s + n.count as usize {
+                        let them = &self.slot_positions[other];
+                        let (olo, ohi) = triangle_box(them);
+                        if (0..3).any(|k| olo[k] > hi[k] || ohi[k] < lo[k]) {
+                            continue;
+                        }
+                        let theirs = self.triangles[self.slot_triangle[other] as usize];
+                        if tri.iter().any(|i| theirs.contains(i)) {
+                            continue;
+                        }
+                        if triangles_cross(&me.map(dv), &them.map(dv)) {
+                            hits.push((slot as u32, other as u32));
+                        }
+                    }
+                }
+                hits.into_iter()
+            })
+            .collect();
+        let mut out = vec![false; self.triangles.len()];
+        for (a, b) in pairs {
+            out[self.slot_triangle[a as usize] as usize] = true;
+            out[self.slot_triangle[b as usize] as usize] = true;
+        }
+        out
     }
 }
 

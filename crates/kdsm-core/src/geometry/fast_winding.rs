@@ -46,9 +46,18 @@ pub struct FastWinding {
     slot_triangle: Vec<u32>,
     nodes: Vec<Node>,
     fits: Vec<Fit>,
+    /// Leaf slot of each original triangle, #T (inverse of `slot_triangle`).
+    triangle_slot: Vec<u32>,
+    /// Vertices the triangles index, #V.
+    vertex_count: usize,
     /// Corners of each leaf slot's triangle in the current pose, #T by 3, m.
     corners: Vec<[DVec3; 3]>,
 }
+
+/// Rings of triangles (by shared vertex) around the crossing triangles in which every
+/// triangle's buried test is asked on its own; beyond them a whole connected region of skin
+/// shares one answer (see [`FastWinding::buried_triangles`]).
+const CROSSING_RINGS: usize = 2;
 
 fn dv(v: [f32; 3]) -> DVec3 {
     DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64)
@@ -90,9 +99,15 @@ impl FastWinding {
         if !triangles.is_empty() {
             build(&mut nodes, &mut slot_triangle, 0, &centroids);
         }
+        let mut triangle_slot = vec![0u32; triangles.len()];
+        for (slot, &t) in slot_triangle.iter().enumerate() {
+            triangle_slot[t as usize] = slot as u32;
+        }
         let mut w = FastWinding {
             triangles: triangles.to_vec(),
             slot_triangle,
+            triangle_slot,
+            vertex_count: vertices.len(),
             fits: vec![Fit::default(); nodes.len()],
             nodes,
             corners: Vec::new(),
@@ -175,19 +190,100 @@ impl FastWinding {
     /// the triangle's longest edge) outside its centroid along its normal exceeds ½. Free
     /// skin sees about 0 there, skin inside another part about 1. Degenerate triangles are
     /// not buried.
-    pub fn buried_triangles(&self, offset: f64) -> Vec<bool> {
-        let mut out = vec![false; self.triangles.len()];
-        let flags: Vec<(u32, bool)> = self
-            .corners
+    ///
+    /// The test point moves with the skin and the winding number only changes where it
+    /// crosses the surface, so skin can only turn from free to buried across the curves where
+    /// the body crosses itself: `crossing` (#T), the triangles on them
+    /// (`BodyDistance::crossing_triangles` of the same pose). Triangles within
+    /// [`CROSSING_RINGS`] rings of a crossing triangle are each tested; every other connected
+    /// region of skin (by shared vertices, not through those rings) takes the answer of its
+    /// largest triangle. A frame without a fold costs one winding number per connected part.
+    pub fn buried_triangles(&self, offset: f64, crossing: &[bool]) -> Vec<bool> {
+        let nt = self.triangles.len();
+        assert_eq!(crossing.len(), nt, "one crossing flag per triangle");
+        let mut own = crossing.to_vec();
+        for _ in 0..CROSSING_RINGS {
+            self.grow_by_a_ring(&mut own);
+        }
+        // Connected regions of the rest, by union-find over their vertices.
+        let mut parent: Vec<u32> = (0..self.vertex_count as u32).collect();
+        fn root(parent: &mut [u32], mut i: u32) -> u32 {
+            while parent[i as usize] != i {
+                parent[i as usize] = parent[parent[i as usize] as usize];
+                i = parent[i as usize];
+            }
+            i
+        }
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if !own[t] {
+                let r = root(&mut parent, tri[0]);
+                for &i in &tri[1..] {
+                    let q = root(&mut parent, i);
+                    parent[q as usize] = r;
+                }
+            }
+        }
+        let area = |t: usize| {
+            let [a, b, c] = self.corners[self.triangle_slot[t] as usize];
+            (b - a).cross(c - a).length()
+        };
+        // Each region's largest triangle speaks for it.
+        let mut speaker: Vec<u32> = vec![u32::MAX; self.vertex_count];
+        let mut region = vec![u32::MAX; nt];
+        for t in 0..nt {
+            if !own[t] {
+                let r = root(&mut parent, self.triangles[t][0]);
+                region[t] = r;
+                let s = speaker[r as usize];
+                if s == u32::MAX || area(t) > area(s as usize) {
+                    speaker[r as usize] = t as u32;
+                }
+            }
+        }
+        let asked: Vec<u32> = (0..nt as u32).filter(|&t| own[t as usize] || speaker[region[t as usize] as usize] == t).collect();
+        let answers: Vec<bool> = asked
             .par_iter()
-            .zip(self.slot_triangle.par_iter())
             .with_min_len(64)
-            .map(|([a, b, c], &t)| (t, buried_at(self, *a, *b, *c, offset)))
+            .map(|&t| {
+                let [a, b, c] = self.corners[self.triangle_slot[t as usize] as usize];
+                buried_at(self, a, b, c, offset)
+            })
             .collect();
-        for (t, f) in flags {
-            out[t as usize] = f;
+        let mut out = vec![false; nt];
+        for (&t, &b) in asked.iter().zip(&answers) {
+            out[t as usize] = b;
+        }
+        for t in 0..nt {
+            if !own[t] {
+                out[t] = out[speaker[region[t] as usize] as usize];
+            }
         }
         out
+    }
+
+    /// Adds to `flags` (#T) every triangle that shares a vertex with a flagged one.
+    pub fn grow_by_a_ring(&self, flags: &mut [bool]) {
+        let mut touched = vec![false; self.vertex_count];
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if flags[t] {
+                tri.iter().for_each(|&i| touched[i as usize] = true);
+            }
+        }
+        for (t, tri) in self.triangles.iter().enumerate() {
+            flags[t] |= tri.iter().any(|&i| touched[i as usize]);
+        }
+    }
+
+    /// [`Self::buried_triangles`] asked of every triangle on its own (#T): what the regions
+    /// stand for, for tests.
+    #[cfg(test)]
+    pub(crate) fn buried_triangles_one_by_one(&self, offset: f64) -> Vec<bool> {
+        (0..self.triangles.len())
+            .map(|t| {
+                let [a, b, c] = self.corners[self.triangle_slot[t] as usize];
+                buried_at(self, a, b, c, offset)
+            })
+            .collect()
     }
 }
 
@@ -210,6 +306,7 @@ fn buried_at(w: &FastWinding, a: DVec3, b: DVec3, c: DVec3, offset: f64) -> bool
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::geometry::body_distance::BodyDistance;
     use crate::geometry::sdf::sphere_mesh;
     use crate::geometry::winding::winding_number;
 
@@ -248,7 +345,7 @@ pub(crate) mod tests {
     fn skin_inside_the_other_sphere_is_buried_and_refit_follows_the_pose() {
         let (v, t) = overlapping_spheres(0.7);
         let mut w = FastWinding::new(&v, &t);
-        let buried = w.buried_triangles(1e-3);
+        let buried = w.buried_triangles(1e-3, &BodyDistance::new(&v, &t).crossing_triangles());
         let n = t.len() / 2;
         let mut disagree = 0;
         for (k, tri) in t.iter().enumerate() {
@@ -265,6 +362,35 @@ pub(crate) mod tests {
         // Pulled apart, nothing is buried.
         let apart: Vec<[f32; 3]> = v.iter().enumerate().map(|(i, p)| [p[0] + if i < v.len() / 2 { -1.0 } else { 1.0 }, p[1], p[2]]).collect();
         w.refit(&apart);
-        assert!(w.buried_triangles(1e-3).iter().all(|&b| !b));
+        assert!(w.buried_triangles(1e-3, &BodyDistance::new(&apart, &t).crossing_triangles()).iter().all(|&b| !b));
+    }
+
+    #[test]
+    fn regions_answer_as_each_of_their_triangles_would() {
+        // Overlapping spheres (crossing curves), a small sphere wholly inside a big one (no
+        // crossing at all: the region's one answer buries it) and spheres apart.
+        let (v, t) = overlapping_spheres(0.7);
+        let (sv, st) = sphere_mesh(1.0, 3);
+        let mut nested: Vec<[f32; 3]> = sv.iter().map(|p| p.map(|x| 2.0 * x)).collect();
+        nested.extend(sv.iter().map(|p| [0.3 * p[0] + 0.5, 0.3 * p[1], 0.3 * p[2]]));
+        let n = sv.len() as u32;
+        let mut nt = st.clone();
+        nt.extend(st.iter().map(|f| f.map(|i| i + n)));
+        let apart: Vec<[f32; 3]> = v.iter().enumerate().map(|(i, p)| [p[0] + if i < v.len() / 2 { -1.0 } else { 1.0 }, p[1], p[2]]).collect();
+        for (name, v, t) in [("overlapping", &v, &t), ("nested", &nested, &nt), ("apart", &apart, &t)] {
+            let w = FastWinding::new(v, t);
+            let flags = BodyDistance::new(v, t).crossing_triangles();
+            let crossing = flags.iter().filter(|&&c| c).count();
+            let (fast, each) = (w.buried_triangles(1e-3, &flags), w.buried_triangles_one_by_one(1e-3));
+            let buried = each.iter().filter(|&&b| b).count();
+            eprintln!("{name}: {crossing} crossing, {buried} buried of {}", t.len());
+            let wrong = fast.iter().zip(&each).filter(|(a, b)| a != b).count();
+            assert_eq!(wrong, 0, "{name}: {wrong} regions answer otherwise");
+            match name {
+                "overlapping" => assert!(crossing > 20 && buried > t.len() / 10),
+                "nested" => assert!(crossing == 0 && buried == st.len()),
+                _ => assert!(crossing == 0 && buried == 0),
+            }
+        }
     }
 }

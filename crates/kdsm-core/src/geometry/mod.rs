@@ -4,6 +4,7 @@ pub mod fast_winding;
 pub mod implicit;
 pub mod isosurface;
 pub mod sdf;
+pub mod self_intersection;
 pub mod tet;
 pub mod tet_locator;
 pub mod winding;

@@ -2,7 +2,7 @@
 //! the near grid that answers most particles from a short list of triangles.
 use crate::geometry::body_distance::BodyDistance;
 
-use super::kinematic::{Pushout, PushoutBody};
+use super::kinematic::{FoldSide, Pushout, PushoutBody};
 
 /// A frame's body for [`Pushout::Exact`].
 #[derive(Clone, Debug)]
@@ -34,11 +34,12 @@ impl ExactBody {
 
     /// The pushout of this body; `root_triangles` (#S) the body triangle of each strand's root.
     pub fn pushout<'a>(&'a self, root_triangles: Option<&'a [u32]>) -> Pushout<'a> {
-        Pushout::Exact(PushoutBody { distance: &self.distance, root_triangles, buried_strands: None })
+        Pushout::Exact(PushoutBody { distance: &self.distance, root_triangles, buried_strands: None, folds: None })
     }
 
-    /// `pushout`, with the strands rooted on buried skin (#S) left out of the penetration report.
-    pub fn pushout_folded<'a>(&'a self, root_triangles: Option<&'a [u32]>, buried_strands: &'a [bool]) -> Pushout<'a> {
-        Pushout::Exact(PushoutBody { distance: &self.distance, root_triangles, buried_strands: Some(buried_strands) })
+    /// `pushout` of a body that folds into itself: the side by the winding number near its
+    /// folds, and the strands rooted on buried skin (#S) left out of the penetration report.
+    pub fn pushout_folded<'a>(&'a self, root_triangles: Option<&'a [u32]>, buried_strands: &'a [bool], folds: FoldSide<'a>) -> Pushout<'a> {
+        Pushout::Exact(PushoutBody { distance: &self.distance, root_triangles, buried_strands: Some(buried_strands), folds: Some(folds) })
     }
 }

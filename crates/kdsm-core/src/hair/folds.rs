@@ -27,15 +27,27 @@ pub struct BuriedSkin {
     pub triangles: Vec<bool>,
     /// Whether each strand (#S) is rooted on a buried triangle.
     pub strands: Vec<bool>,
+    /// Whether each body triangle (#T) is buried, crosses another or shares a vertex with one
+    /// that does: the skin whose nearest points may lie inside another part of the body, where
+    /// the pseudonormal's side is not the body's (pushout asks the winding number there).
+    pub near_fold: Vec<bool>,
 }
 
 impl BuriedSkin {
-    /// The buried triangles of the body `winding` is fit to and the strands rooted on them
-    /// (`root_triangles` #S, indices into the body's triangles).
-    pub fn new(winding: &FastWinding, root_triangles: &[u32]) -> BuriedSkin {
-        let triangles = winding.buried_triangles(PROBE_OFFSET);
+    /// The buried triangles of the body `winding` and `distance` are fit to (the same pose)
+    /// and the strands rooted on them (`root_triangles` #S, indices into the body's triangles).
+    pub fn new(winding: &FastWinding, distance: &BodyDistance, root_triangles: &[u32]) -> BuriedSkin {
+        let crossing = distance.crossing_triangles();
+        let triangles = winding.buried_triangles(PROBE_OFFSET, &crossing);
         let strands = root_triangles.par_iter().map(|&t| triangles[t as usize]).collect();
-        BuriedSkin { triangles, strands }
+        let mut near_fold: Vec<bool> = triangles.iter().zip(&crossing).map(|(&b, &c)| b || c).collect();
+        winding.grow_by_a_ring(&mut near_fold);
+        BuriedSkin { triangles, strands, near_fold }
+    }
+
+    /// Whether any skin is near a fold (else the pseudonormal's side is the body's everywhere).
+    pub fn folds(&self) -> bool {
+        self.near_fold.iter().any(|&f| f)
     }
 
     /// Strands rooted on buried skin.
@@ -175,6 +187,7 @@ mod tests {
         let (v, t) = overlapping_spheres(0.9);
         let left_triangles = t.len() / 2;
         let winding = FastWinding::new(&v, &t);
+        let distance = BodyDistance::new(&v, &t);
         // Strands straight out of the centroid of every triangle of the left sphere, 40 × 2 cm.
         let mut roots = Vec::new();
         let mut pts = Vec::new();
@@ -190,7 +203,7 @@ mod tests {
             roots.push(k as u32);
             off.push(pts.len() as u32);
         }
-        let buried = BuriedSkin::new(&winding, &roots);
+        let buried = BuriedSkin::new(&winding, &distance, &roots);
         assert!(buried.root_count() > 10);
         let free = BodyDistance::new(&v, &buried.free_triangles(&t));
         let before: usize = (0..roots.len())

@@ -11,7 +11,8 @@
 use rayon::prelude::*;
 
 use super::embedding::TetCorners;
-use crate::geometry::body_distance::{BodyDistance, NearAnswer};
+use crate::geometry::body_distance::{BodyDistance, ClosestPoint, NearAnswer};
+use crate::geometry::fast_winding::FastWinding;
 use super::kdsm_distance::KdsmDistance;
 
 /// Options of the kinematic step.
@@ -55,6 +56,61 @@ pub struct PushoutBody<'a> {
     /// of `max_penetration`, which then covers every other particle (the fold pass treats
     /// and counts them). None: no strand is.
     pub buried_strands: Option<&'a [bool]>,
+    /// Where the body folds into itself, the side by the winding number (None: the body has
+    /// no fold this frame, and the pseudonormal's side is the winding number's).
+    pub folds: Option<FoldSide<'a>>,
+}
+
+/// The inside of a body that folds into itself (docs/design.md §3.5): a point is inside when
+/// the generalized winding number of the whole deformed body there exceeds ½, and its
+/// distance is to the free skin (the body less its buried triangles), the surface of what is
+/// inside. Away from folds that is the pseudonormal-signed distance to the body, so only a
+/// point whose closest triangle is near a fold asks for it: the near grid answers the rest.
+#[derive(Clone, Copy)]
+pub struct FoldSide<'a> {
+    /// Whether each body triangle (#T) is near a fold (`BuriedSkin::near_fold`).
+    pub near_fold: &'a [bool],
+    /// Winding numbers of the whole deformed body.
+    pub winding: &'a FastWinding,
+    /// Distance to the free skin.
+    pub free: &'a BodyDistance,
+}
+
+impl FoldSide<'_> {
+    /// `c`, the body's closest point to `p`, unless its triangle is near a fold: then the
+    /// closest point of the free skin, on the side the winding number says, its normal the
+    /// way out (the triangle stays the body's, a hint for the next query).
+    #[inline]
+    fn side(&self, p: [f32; 3], c: ClosestPoint) -> ClosestPoint {
+        if !self.near_fold[c.triangle as usize] {
+            return c;
+        }
+        let Some(f) = self.free.closest(p, f32::INFINITY) else { return c };
+        let inside = self.winding.winding_number(p) > 0.5;
+        let d = f.signed_distance.abs();
+        // The free skin's own sign is its pseudonormal's: flip the normal where it disagrees.
+        let normal = if (f.signed_distance < 0.0) == inside { f.normal } else { f.normal.map(|x| -x) };
+        ClosestPoint { signed_distance: if inside { -d } else { d }, normal, triangle: c.triangle, ..f }
+    }
+}
+
+impl PushoutBody<'_> {
+    /// The closest point of the body to `p` (m), starting from triangle `hint`, its side by
+    /// the winding number near folds ([`FoldSide`]).
+    #[inline]
+    fn closest(&self, p: [f32; 3], hint: Option<u32>) -> Option<ClosestPoint> {
+        let c = self.distance.closest_near(p, f32::INFINITY, hint)?;
+        Some(self.folded(p, c))
+    }
+
+    /// `c` (the body's closest point to `p`) on the side the winding number says near folds.
+    #[inline]
+    fn folded(&self, p: [f32; 3], c: ClosestPoint) -> ClosestPoint {
+        match &self.folds {
+            Some(f) => f.side(p, c),
+            None => c,
+        }
+    }
 }
 
 /// How pushout sees the body.
@@ -158,8 +214,14 @@ where
                     _ => false,
                 };
                 if buried {
+                    // Rooted inside the body: swept against the skin alone (the fold pass leads
+                    // them out), not searched for a way out of every fold.
+                    let plain = match body {
+                        Some(Pushout::Exact(b)) => Some(Pushout::Exact(PushoutBody { folds: None, ..b })),
+                        other => other,
+                    };
                     let mut own = KinematicReport::default();
-                    sweep_strand(target, roots[s], hint, a, b, &mut block[a - base..b - base], body, params, &mut own);
+                    sweep_strand(target, roots[s], hint, a, b, &mut block[a - base..b - base], plain, params, &mut own);
                     report.pushed += own.pushed;
                     report.stuck += own.stuck;
                     report.max_length_error = report.max_length_error.max(own.max_length_error);
@@ -228,7 +290,7 @@ const SPHERE_SEARCH: usize = 256;
 /// among `SPHERE_SEARCH` points spread evenly over it (a Fibonacci lattice) that are
 /// outside the body, with its signed distance (m); None when none is. For the rare particle
 /// the pushes leave inside a fold: every point is a full closest-point query.
-fn nearest_outside_on_sphere(distance: &BodyDistance, prev: [f32; 3], l: f32, y: [f32; 3]) -> Option<([f32; 3], f32)> {
+fn nearest_outside_on_sphere(body: &PushoutBody, prev: [f32; 3], l: f32, y: [f32; 3]) -> Option<([f32; 3], f32)> {
     let golden = std::f32::consts::PI * (3.0 - 5f32.sqrt());
     let mut best: Option<([f32; 3], f32, f32)> = None;
     for k in 0..SPHERE_SEARCH {
@@ -240,7 +302,7 @@ fn nearest_outside_on_sphere(distance: &BodyDistance, prev: [f32; 3], l: f32, y:
         if best.is_some_and(|(_, _, g)| gap >= g) {
             continue;
         }
-        let sd = distance.signed_distance(p);
+        let sd = body.closest(p, None).map_or(f32::INFINITY, |c| c.signed_distance);
         if sd > 0.0 {
             best = Some((p, sd, gap));
         }
@@ -343,8 +405,8 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                             known = Some(margin);
                             break;
                         }
-                        Some(NearAnswer::Closest(c)) => c,
-                        _ => match distance.closest_near(y, f32::INFINITY, hint) {
+                        Some(NearAnswer::Closest(c)) => body.folded(y, c),
+                        _ => match body.closest(y, hint) {
                             Some(c) => c,
                             None => break,
                         },
@@ -368,7 +430,7 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                     Some(sd) => sd,
                     None => {
                         // The pushes ran out: keep the final y or the outermost one tried.
-                        let last = distance.closest_near(y, f32::INFINITY, hint).map_or(f32::INFINITY, |c| c.signed_distance);
+                        let last = body.closest(y, hint).map_or(f32::INFINITY, |c| c.signed_distance);
                         upper = last;
                         match best {
                             Some((b, sd)) if sd > last => {
@@ -383,7 +445,7 @@ fn sweep_strand<F: Fn(usize) -> ([f32; 3], f32, u32)>(
                 // Still inside (a fold of free skin the pushes along the distance gradient
                 // cannot leave): the nearest outside point of the sphere, else counted stuck.
                 let lower = if lower < 0.0 && params.pushout_iterations > 0 {
-                    match nearest_outside_on_sphere(distance, prev, l, y) {
+                    match nearest_outside_on_sphere(&body, prev, l, y) {
                         Some((p, sd)) => {
                             y = p;
                             upper = sd;
