@@ -229,3 +229,53 @@ def test_a_neck_bent_100_degrees_buries_skin_and_counts_it(mohawk):
     rest = groom.rest_lengths()
     seg = np.linalg.norm(np.diff(hair.astype(np.float64), axis=0), axis=1)[~is_root[1:]]
     np.testing.assert_allclose(seg, rest[~is_root], rtol=1e-4)
+
+
+# --- inversion repair on folds that invert the skinned KDSM ---
+
+def _signed_volumes(vertices, tets):
+    """(T,) f64 signed volume of every tet, m^3 (numpy, not the engine's)."""
+    v = vertices.astype(np.float64)[tets.astype(np.int64)]
+    return np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), v[:, 3] - v[:, 0]) / 6
+
+
+def test_inversion_repair_leaves_no_inverted_tet_on_the_rigged_figure(rigged_run):
+    """Every frame of the rig's animation: linear blend skinning inverts up to 30 KDSM tets
+    (frames 0-12), the relaxation alone left up to 9; after the untangling pass none is
+    inverted by an independent signed volume, and the run's stats say so."""
+    import kdsm
+
+    inp, stats, _ = rigged_run
+    km, _ = kdsm.build_kdsm(inp.body, inp.groom, cell_size=inp.kdsm_cell_size)
+    assert (_signed_volumes(km.vertices, km.tets) > 0).all()
+    inverted_by_skinning = 0
+    for f in range(inp.body.frame_count):
+        sk = kdsm.skin_kdsm(km, inp.body, f)
+        inverted_by_skinning = max(inverted_by_skinning, int((_signed_volumes(sk.skinned, km.tets) <= 0).sum()))
+        assert int((_signed_volumes(sk.vertices, km.tets) <= 0).sum()) == 0, f"frame {f}"
+        assert np.array_equal(sk.vertices[km.fixed], sk.skinned[km.fixed])  # the skin's vertices stay
+    assert inverted_by_skinning > 10  # the rig does invert the skinned KDSM
+    for s in stats["frames"]:
+        assert s["inverted_tets_repaired"] == 0 and s["inverted_tets_left"] == [], s["frame"]
+
+
+def test_every_tet_the_repair_leaves_inverted_on_a_bent_neck_is_reported(mohawk):
+    """The mohawk's neck bent 100 deg: the repair turns most inverted tets back, and every one
+    it leaves is in its report with its volume, exactly the tets an independent signed volume
+    finds inverted."""
+    import kdsm
+    from conftest import bent_neck
+
+    body = bent_neck(mohawk.body, np.radians(100))
+    km, _ = kdsm.build_kdsm(body, mohawk.groom, cell_size=0.04)
+    sk = kdsm.skin_kdsm(km, body, 0)
+    before = _signed_volumes(sk.skinned, km.tets) <= 0
+    vol = _signed_volumes(sk.vertices, km.tets)
+    left = np.nonzero(vol <= 0)[0]
+    # Measured: 49 inverted by skinning, 11 left.
+    assert before.sum() > 20 and len(left) < before.sum() / 3, (before.sum(), len(left))
+    assert sk.inverted_repaired == len(left)
+    assert [e["tet"] for e in sk.inverted_left] == left.tolist()
+    for e in sk.inverted_left:
+        assert abs(e["volume"] - vol[e["tet"]]) <= 1e-6 * abs(vol[e["tet"]]) + 1e-15
+        assert e["why"] and 0 <= e["held_corners"] <= 4

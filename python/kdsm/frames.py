@@ -189,6 +189,7 @@ def compute_frame(ctx: FrameContext, frame: int, timer: _Timer | None = None, de
         "outside_kdsm": int(ctx.embedding.outside),
         "inverted_tets_skinned": sk.inverted_skinned,
         "inverted_tets_repaired": sk.inverted_repaired,
+        "inverted_tets_left": sk.inverted_left,
         **extra,
     }
     if ctx.styles is not None:

@@ -157,12 +157,14 @@ def reconstruct(kdsm_vertices: np.ndarray, kdsm: Kdsm, embedding: Embedding) -> 
 
 @dataclass
 class SkinnedKdsm:
-    """The KDSM at one frame: skinned and repaired vertices and the inverted-tet counts."""
+    """The KDSM at one frame: skinned and repaired vertices, the inverted-tet counts, and each
+    tet the repair left inverted as dict(tet, volume (m^3), held_corners, why)."""
 
     skinned: np.ndarray
     vertices: np.ndarray
     inverted_skinned: int
     inverted_repaired: int
+    inverted_left: list = field(default_factory=list)
 
 
 def skin_kdsm(kdsm: Kdsm, body: Body, frame: int, *, repair: bool = True, repair_iterations: int = 20) -> SkinnedKdsm:
@@ -179,4 +181,4 @@ def skin_kdsm(kdsm: Kdsm, body: Body, frame: int, *, repair: bool = True, repair
         n = int(_core.tet_quality(skinned, kdsm.tets)["inverted"])
         return SkinnedKdsm(skinned, skinned, n, n)
     repaired, report = _core.repair_inversions(kdsm.vertices, kdsm.tets, kdsm.fixed, skinned, repair_iterations)
-    return SkinnedKdsm(skinned, repaired, int(report["inverted_before"]), int(report["inverted_after"]))
+    return SkinnedKdsm(skinned, repaired, int(report["inverted_before"]), int(report["inverted_after"]), list(report["left"]))

@@ -117,7 +117,9 @@ fn tet_quality<'py>(py: Python<'py>, vertices: &Bound<'py, PyAny>, tets: &Bound<
 }
 
 /// repair_inversions(rest (V,3) float32, tets (T,4) uint32, fixed (V,) bool, skinned (V,3) float32,
-/// iterations=20) -> (repaired (V,3) float32, dict(inverted_before, inverted_after, iterations, cg_iterations)).
+/// iterations=20) -> (repaired (V,3) float32, dict(inverted_before, inverted_after, iterations,
+/// cg_iterations, untangled, left)): `left` lists every tet still inverted as dict(tet, volume
+/// (m³), held_corners, why).
 #[pyfunction]
 #[pyo3(signature = (rest, tets, fixed, skinned, iterations = 20))]
 fn repair_inversions<'py>(
@@ -142,6 +144,17 @@ fn repair_inversions<'py>(
     d.set_item("inverted_after", report.inverted_after)?;
     d.set_item("iterations", report.iterations)?;
     d.set_item("cg_iterations", report.cg_iterations)?;
+    d.set_item("untangled", report.untangled)?;
+    let left = pyo3::types::PyList::empty(py);
+    for l in &report.left {
+        let e = PyDict::new(py);
+        e.set_item("tet", l.tet)?;
+        e.set_item("volume", l.volume)?;
+        e.set_item("held_corners", l.held_corners)?;
+        e.set_item("why", l.why())?;
+        left.append(e)?;
+    }
+    d.set_item("left", left)?;
     Ok((to_numpy_rows(py, out)?, d))
 }
 

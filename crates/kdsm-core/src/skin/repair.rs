@@ -29,7 +29,7 @@ impl Default for RepairOptions {
 }
 
 /// What one `repair` call did.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RepairReport {
     /// Tets with signed volume <= 0 in the skinned input (all tets, degenerate ones included).
     pub inverted_before: usize,
@@ -39,6 +39,52 @@ pub struct RepairReport {
     pub iterations: usize,
     /// CG iterations summed over all global steps.
     pub cg_iterations: usize,
+    /// Tets the relaxation left inverted that the untangling pass turned back.
+    pub untangled: usize,
+    /// Every tet still inverted in the output (`inverted_after` of them), with why.
+    pub left: Vec<InvertedTet>,
+}
+
+/// A tet the repair could not turn back.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InvertedTet {
+    /// Index into the tets.
+    pub tet: u32,
+    /// Its signed volume in the output, m³ (<= 0).
+    pub volume: f64,
+    /// Its corners held at their skinned positions (4: nothing can move it).
+    pub held_corners: u8,
+    /// Whether it is flat at rest (left out of the energy: no shape to go back to).
+    pub flat_at_rest: bool,
+}
+
+impl InvertedTet {
+    /// Why it is left, in words.
+    pub fn why(&self) -> &'static str {
+        match self.held_corners {
+            4 => "every corner is held at its skinned position",
+            _ if self.flat_at_rest => "flat at rest (no shape to go back to)",
+            _ => "the untangling pass did not turn it back",
+        }
+    }
+}
+
+/// The volume, as a fraction of its rest volume, the untangling pass gives back to a tet the
+/// relaxation left inverted: clear of flat, so that f32 rounding keeps it positive.
+const UNTANGLE_VOLUME: f64 = 0.05;
+
+/// Sweeps of the untangling pass at most (each over the tets still inverted).
+const UNTANGLE_SWEEPS: usize = 200;
+
+/// Signed volume of tet `t` at positions `x`, m³, and its gradient with respect to each
+/// corner (m²).
+fn volume_and_gradients(x: &[DVec3], t: &[u32; 4]) -> (f64, [DVec3; 4]) {
+    let [a, b, c, d] = t.map(|i| x[i as usize]);
+    let (e1, e2, e3) = (b - a, c - a, d - a);
+    let g1 = e2.cross(e3) / 6.0;
+    let g2 = e3.cross(e1) / 6.0;
+    let g3 = e1.cross(e2) / 6.0;
+    (e1.dot(g1), [-(g1 + g2 + g3), g1, g2, g3])
 }
 
 /// A rest tet that takes part in the energy.
@@ -90,6 +136,10 @@ pub struct InversionRepair {
     inverse_diagonal: Vec<f64>,
     /// For each slot, the (element, corner) pairs that touch it, in element order.
     incidence: Csr,
+    /// Whether each vertex (#V) may move: free and in an element.
+    movable: Vec<bool>,
+    /// Rest volume of each tet (#T), m³; 0 for one left out of the energy (flat at rest).
+    rest_volumes: Vec<f64>,
     options: RepairOptions,
 }
 
@@ -245,7 +295,29 @@ impl InversionRepair {
             k_constrained.start.push(k_constrained.column.len() as u32);
         }
 
+        let mut movable = vec![false; nv];
+        for &v in &free {
+            movable[v as usize] = true;
+        }
+        let rest64: Vec<DVec3> = rest.iter().map(|&p| dv(p)).collect();
+        let mut rest_volumes: Vec<f64> = tets.par_iter().map(|t| volume_and_gradients(&rest64, t).0).collect();
+        // Only the energy's tets have a rest shape to go back to.
+        let mut in_energy = vec![false; tets.len()];
+        let mut e = 0;
+        for (t, tet) in tets.iter().enumerate() {
+            if e < elements.len() && elements[e].vertices == *tet {
+                in_energy[t] = true;
+                e += 1;
+            }
+        }
+        for (v, &k) in rest_volumes.iter_mut().zip(&in_energy) {
+            if !k || *v < 0.0 {
+                *v = if k { -*v } else { 0.0 };
+            }
+        }
         InversionRepair {
+            movable,
+            rest_volumes,
             tets: tets.to_vec(),
             elements,
             vertex_count: nv,
@@ -322,8 +394,76 @@ impl InversionRepair {
         for (s, &v) in self.free.iter().enumerate() {
             out[v as usize] = [xf[s].x as f32, xf[s].y as f32, xf[s].z as f32];
         }
+        let mut untangled = 0;
+        if count_inverted(&out, &self.tets) > 0 {
+            // A minimum of the energy may keep a few tets inverted where the held skin folds
+            // (a rotation cannot match them, but turning them back costs their neighbours more).
+            let relaxed = count_inverted(&out, &self.tets);
+            let mut x: Vec<DVec3> = out.iter().map(|&p| dv(p)).collect();
+            self.untangle(&mut x);
+            for (v, &m) in self.movable.iter().enumerate() {
+                if m {
+                    out[v] = [x[v].x as f32, x[v].y as f32, x[v].z as f32];
+                }
+            }
+            untangled = relaxed.saturating_sub(count_inverted(&out, &self.tets));
+        }
         let inverted_after = count_inverted(&out, &self.tets);
-        (out, RepairReport { inverted_before, inverted_after, iterations, cg_iterations })
+        let left = if inverted_after == 0 { Vec::new() } else { self.inverted_tets(&out) };
+        (out, RepairReport { inverted_before, inverted_after, iterations, cg_iterations, untangled, left })
+    }
+
+    /// The untangling pass: sweeps over the inverted tets that have a rest shape, in tet order,
+    /// each setting its volume, linearized, to [`UNTANGLE_VOLUME`] of its rest volume by moving
+    /// its movable corners along the volume's gradient (the least such move); a tet turned
+    /// back may invert a neighbour, which the next sweep sees. `x` #V by 3, m.
+    fn untangle(&self, x: &mut [DVec3]) {
+        for _ in 0..UNTANGLE_SWEEPS {
+            let low: Vec<usize> = (0..self.tets.len())
+                .into_par_iter()
+                .with_min_len(1024)
+                .filter(|&t| self.rest_volumes[t] > 0.0 && volume_and_gradients(x, &self.tets[t]).0 <= 0.0)
+                .collect();
+            if low.is_empty() {
+                return;
+            }
+            for t in low {
+                let tet = self.tets[t];
+                let (v, g) = volume_and_gradients(x, &tet);
+                let target = UNTANGLE_VOLUME * self.rest_volumes[t];
+                if v >= target {
+                    continue;
+                }
+                let norm2: f64 = (0..4).filter(|&i| self.movable[tet[i] as usize]).map(|i| g[i].length_squared()).sum();
+                if !(norm2 > 0.0) {
+                    continue;
+                }
+                let lambda = (target - v) / norm2;
+                for i in 0..4 {
+                    if self.movable[tet[i] as usize] {
+                        x[tet[i] as usize] += lambda * g[i];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Every tet inverted at `out` (#V by 3, m), with its volume and held corners.
+    fn inverted_tets(&self, out: &[[f32; 3]]) -> Vec<InvertedTet> {
+        let x: Vec<DVec3> = out.iter().map(|&p| dv(p)).collect();
+        self.tets
+            .iter()
+            .enumerate()
+            .filter_map(|(t, tet)| {
+                let v = volume_and_gradients(&x, tet).0;
+                (v <= 0.0).then(|| InvertedTet {
+                    tet: t as u32,
+                    volume: v,
+                    held_corners: tet.iter().filter(|&&i| !self.movable[i as usize]).count() as u8,
+                    flat_at_rest: self.rest_volumes[t] == 0.0,
+                })
+            })
+            .collect()
     }
 
     /// Jacobi-preconditioned CG on K x = b for the three coordinates at once (each with its
