@@ -353,10 +353,16 @@ impl WaterSolver {
     /// Passive transport of the interface by the fixed velocity in `vel` (no forces, no
     /// projection), for advection tests such as Zalesak's disk.
     pub fn step_passive(&mut self, dt: f64) -> usize {
-        let e = self.advance_interface(dt);
+        self.step_passive_booked(dt).0
+    }
+
+    /// `step_passive`, also returning the step's volume change by phase (m³).
+    pub fn step_passive_booked(&mut self, dt: f64) -> (usize, VolumeBudget) {
+        let mut budget = VolumeBudget::default();
+        let e = self.advance_interface_timed(dt, &mut PhaseTimes::default(), &mut budget);
         self.steps += 1;
         self.time += dt;
-        e
+        (e, budget)
     }
 
     /// One full step of `dt` s.
@@ -491,6 +497,31 @@ mod tests {
         let g = MacGrid::new(n, h, [0.0; 3]);
         let phi = box_phi(&g, lo, hi);
         WaterSolver::new(g, CLOSED, phi, params)
+    }
+
+    #[test]
+    fn a_passive_steps_volume_change_is_booked_by_phase() {
+        // A disk of water in a rigid rotation: each passive step's phases add up to the
+        // measured change, nothing is booked to the causes, and the phases do move volume.
+        let g = MacGrid::new([20, 20, 3], 0.05, [0.0; 3]);
+        let phi: Vec<f64> = g.centers().iter().map(|p| (p[0] - 0.5).hypot(p[1] - 0.65) - 0.2).collect();
+        let mut w = WaterSolver::new(g, CLOSED, phi, WaterParams { gravity: [0.0; 3], ..WaterParams::default() });
+        for a in 0..3 {
+            let d = g.face_dims(a);
+            for f in 0..w.vel.u[a].len() {
+                let p = g.face_pos(a, crate::water::grid::lijk(d, f));
+                w.vel.u[a][f] = [0.5 - p[1], p[0] - 0.5, 0.0][a];
+            }
+        }
+        let mut moved = 0.0;
+        for _ in 0..10 {
+            let v = w.volume();
+            let (_, b) = w.step_passive_booked(0.05);
+            assert!((b.change() - (w.volume() - v)).abs() <= 1e-14, "{b:?}");
+            assert_eq!((b.sources, b.outflow, b.correction, b.solid), (0.0, 0.0, 0.0, 0.0));
+            moved += b.advection.abs() + b.particles.abs() + b.reinit.abs();
+        }
+        assert!(moved > 0.0);
     }
 
     #[test]
