@@ -49,10 +49,15 @@ def dam_break_table(cells_per_a=10):
     T = np.arange(len(fronts)) / s.fps * np.sqrt(2 * 9.81 / a)
     Z = np.array(fronts) / a
     print(f"Dam break, a = {a} m, {cells_per_a} cells per a, grid {'x'.join(map(str, s.dims))}: front Z = x/a at T = t sqrt(2g/a)")
-    print(f"{'T':>6} {'Martin & Moyce':>15} {'kdsm':>8}")
+    print(f"{'T':>6} {'Martin & Moyce':>15} {'kdsm':>8} {'ahead %':>8}")
     for t_ref, z_ref in zip(dam_break.MARTIN_MOYCE_T, dam_break.MARTIN_MOYCE_Z):
         if t_ref <= T[-1]:
-            print(f"{t_ref:>6.2f} {z_ref:>15.2f} {np.interp(t_ref, T, Z):>8.2f}")
+            z = np.interp(t_ref, T, Z)
+            print(f"{t_ref:>6.2f} {z_ref:>15.2f} {z:>8.2f} {100 * (z - z_ref) / z_ref:>+8.1f}")
+    # Measured: at 20 cells per a the front runs further ahead (+15.9 % at T = 1.19 against
+    # +10.5 % at 10), and taking the furthest crossing over all rows instead of the bottom row
+    # changes nothing: the gap is the inviscid, free-slip model against the experiment, not
+    # the resolution or the front's definition.
     print()
 
 
