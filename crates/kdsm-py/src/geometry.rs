@@ -1,4 +1,5 @@
-//! Bindings: geometry (body signed distance, winding numbers, tet quality, inversion repair).
+//! Bindings: geometry (body signed distance, in a narrow band too, winding numbers, tet quality, inversion repair).
+use kdsm_core::geometry::band_distance::band_signed_distances;
 use kdsm_core::geometry::body_distance::BodyDistance;
 use kdsm_core::geometry::fast_winding::FastWinding;
 use kdsm_core::geometry::winding;
@@ -6,6 +7,7 @@ use kdsm_core::hair::folds;
 use kdsm_core::mesh::quality;
 use kdsm_core::skin::repair::{InversionRepair, RepairOptions};
 use numpy::{PyArray1, PyArray2};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -158,10 +160,35 @@ fn repair_inversions<'py>(
     Ok((to_numpy_rows(py, out)?, d))
 }
 
+/// band_signed_distance(vertices (N,3) float32, triangles (M,3) uint32, points (P,3) float32,
+/// band m) -> (signed_distance (P,) float32 clamped to ±band beyond the band, triangle (P,)
+/// int64 (-1 beyond the band), bary (P,3) float32 of the closest point (NaN beyond)): a moving
+/// solid's distance in the water grid (kdsm_core::geometry::band_distance).
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn band_signed_distance<'py>(
+    py: Python<'py>,
+    vertices: &Bound<'py, PyAny>,
+    triangles: &Bound<'py, PyAny>,
+    points: &Bound<'py, PyAny>,
+    band: f32,
+) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<i64>>, Bound<'py, PyArray2<f32>>)> {
+    if !(band > 0.0 && band.is_finite()) {
+        return Err(PyValueError::new_err(format!("band: expected a positive distance (m), got {band}")));
+    }
+    let (v, t, p) = mesh_and_points(vertices, triangles, points)?;
+    let (v, t, p) = (&*v, &*t, &*p);
+    let (phi, near) = py.detach(|| band_signed_distances(v, t, p, band));
+    let tri: Vec<i64> = near.iter().map(|c| c.map_or(-1, |c| c.triangle as i64)).collect();
+    let bary: Vec<[f32; 3]> = near.iter().map(|c| c.map_or([f32::NAN; 3], |c| c.bary)).collect();
+    Ok((PyArray1::from_vec(py, phi), PyArray1::from_vec(py, tri), to_numpy_rows(py, bary)?))
+}
+
 /// Adds this file's functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(signed_distance, m)?)?;
     m.add_function(wrap_pyfunction!(closest_points, m)?)?;
+    m.add_function(wrap_pyfunction!(band_signed_distance, m)?)?;
     m.add_function(wrap_pyfunction!(winding_numbers, m)?)?;
     m.add_function(wrap_pyfunction!(buried_triangles, m)?)?;
     m.add_function(wrap_pyfunction!(tet_quality, m)?)?;

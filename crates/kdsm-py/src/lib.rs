@@ -12,7 +12,6 @@ mod hairless;
 mod io;
 mod render;
 mod scene_build;
-mod solid;
 mod styles;
 mod water;
 
@@ -26,7 +25,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     geometry::register(m)?;
     hairless::register(m)?;
     scene_build::register(m)?;
-    solid::register(m)?;
     render::register(m)?;
     io::register(m)?;
     styles::register(m)?;
