@@ -65,18 +65,6 @@ def _spec(sf: SceneFile):
         return spec
     return load_inputs(sf)
 
-    if sf.body_builtin is not None:
-        own_fur = sf.groom is None and sf.generate is None
-        spec = bodies.build(sf.body_builtin, scale=sf.scale, seed=sf.seed, frames=sf.body_frames,
-                            motion=sf.motion, fur=own_fur)
-        if not own_fur:
-            spec.groom = load_groom(sf, spec.body)
-        spec.name = sf.name or sf.path.stem
-        if sf.kdsm_box or sf.tet_mesh is not None:
-            spec.build_kdsm = kdsm_builder(sf)
-        return spec
-    return load_inputs(sf)
-
 
 def _set_dynamics(sf: SceneFile, spec, mode: str) -> None:
     """[hair]'s dynamics as the body's: settings of one mode run in any, so a scene file's
