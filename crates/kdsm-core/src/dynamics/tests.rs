@@ -378,18 +378,7 @@ fn a_returning_strand_keeps_its_segment_lengths() {
         (StrandRest::new(&off, &pts, &m), pts)
     };
     let act = ActivationParams { settle_time: 0.05, return_time: 0.3, window: Some((0.0, 0.2)), ..Default::default() };
-    let setup = HairSetup {
-        kinds: vec![StrandKind::Simulated; 4],
-        links: vec![[None, None]; 4],
-        rest: rest.clone(),
-        shape_preserving: StrandStiffness::shape_preserving(),
-        simulated: StrandStiffness::simulated(),
-        gravity: [0.0, -9.81, 0.0],
-        activation: act,
-        substeps: SubstepParams::default(),
-        length_preservation: true,
-    };
-    let mut sim = HairSim::new(setup, &pts);
+    let mut sim = HairSim::new(simulated_setup(&rest, act), &pts);
     let mut returned = 0;
     for f in 0..20 {
         let r = sim.step_frame(&pts, 1.0 / 24.0, &[], &[]);
